@@ -95,7 +95,14 @@ class Section:
             raise self.error(key, f"= {value:g}, must be in {low}{min:g}, {max:g}]")
         return value
 
-    def integer(self, key: str, default: int = ..., *, min: int = -(2**63), max: int = 2**63) -> int:  # type: ignore[assignment]  # noqa: A002
+    def integer(
+        self,
+        key: str,
+        default: int = ...,  # type: ignore[assignment]
+        *,
+        min: int = -(2**63),  # noqa: A002
+        max: int = 2**63,  # noqa: A002
+    ) -> int:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(key, f"= {value!r}, must be an integer")
@@ -109,7 +116,13 @@ class Section:
             raise self.error(key, f"= {value!r}, must be true or false")
         return value
 
-    def text(self, key: str, default: str = ..., *, choices: Iterable[str] | None = None) -> str:  # type: ignore[assignment]
+    def text(
+        self,
+        key: str,
+        default: str = ...,  # type: ignore[assignment]
+        *,
+        choices: Iterable[str] | None = None,
+    ) -> str:
         value = self.raw(key, default)
         if not isinstance(value, str):
             raise self.error(key, f"= {value!r}, must be a string")
@@ -126,7 +139,11 @@ class Section:
             raise self.error(key, f"= {value!r}, must be a list of {length} finite numbers")
         return tuple(float(v) for v in value)
 
-    def section(self, key: str, default: Mapping[str, Any] | None = ...) -> Section:  # type: ignore[assignment]
+    def section(
+        self,
+        key: str,
+        default: Mapping[str, Any] | None = ...,  # type: ignore[assignment]
+    ) -> Section:
         value = self.raw(key, default)
         if not isinstance(value, Mapping):
             raise self.error(key, f"must be a mapping, got {value!r}")

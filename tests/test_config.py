@@ -7,7 +7,8 @@ from learnfly.config import ConfigError, Section, load_yaml
 
 def test_number_range_error_names_file_field_value_and_rule():
     s = Section({"learning": {"t_ilc": -0.05}}, "missions/eight.yaml")
-    with pytest.raises(ConfigError, match=r"missions/eight.yaml: learning.t_ilc = -0.05, must be in \(0"):
+    rule = r"missions/eight.yaml: learning.t_ilc = -0.05, must be in \(0"
+    with pytest.raises(ConfigError, match=rule):
         s.section("learning").number("t_ilc", min=0.0, min_exclusive=True)
 
 

@@ -1,0 +1,142 @@
+"""The autopilot core: estimator + commander + PX4 cascade + allocation, clock-free.
+
+The shell (the in-process harness, or the ``fcu-sim`` process) calls
+
+* :meth:`Autopilot.inner_update` at the rate-loop rate with an IMU sample: attitude
+  estimate, attitude P, rate PID, allocation -> motor commands (0..1);
+* :meth:`Autopilot.outer_update` at the position-loop rate: position estimate, commander,
+  position/velocity control -> attitude set-point;
+* :meth:`Autopilot.on_position_fix` with each vision / GPS-like fix.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fcu_sim.commander import AttitudeSetpoint, Commander, Estimate, NavState
+from fcu_sim.control.allocation import QuadXAllocator
+from fcu_sim.control.attitude import AttitudeControl, thrust_to_attitude
+from fcu_sim.control.filters import LowPass1p
+from fcu_sim.control.position import PositionControl, TrajectorySetpoint
+from fcu_sim.control.rate import RateControl
+from fcu_sim.estimator import Estimator
+from fcu_sim.params import ParamStore
+from fcu_sim.physics.rotation import quat_to_dcm
+from fcu_sim.physics.sensors import PositionSample
+
+
+class Autopilot:
+    def __init__(self, params: ParamStore, rotor_positions: np.ndarray, rotor_spin: np.ndarray,
+                 km: float, inner_hz: float, outer_hz: float, fixed_thrust: float | None = None):
+        self.params = params
+        self.inner_hz = inner_hz
+        self.outer_hz = outer_hz
+        self.estimator = Estimator(params)
+        self.commander = Commander(params)
+        self.position_control = PositionControl(params)
+        self.attitude_control = AttitudeControl(params)
+        self.rate_control = RateControl(params, inner_hz)
+        self.allocator = QuadXAllocator(rotor_positions, rotor_spin, km, params)
+        self.vel_dot_lpf = LowPass1p(outer_hz, 5.0)  # PX4: velocity derivative at 5 Hz
+        self._prev_vel: np.ndarray | None = None
+        self.fixed_thrust = fixed_thrust  # the 2-DoF rig holds T_c = m g (thesis §2.5)
+        # outputs kept for telemetry and logs
+        self.q_sp = np.array([1.0, 0.0, 0.0, 0.0])
+        self.thrust_sp = 0.0
+        self.rate_sp = np.zeros(3)
+        self.torque_sp = np.zeros(3)
+        self.motors = np.zeros(4)
+        self.active_setpoint: TrajectorySetpoint | AttitudeSetpoint | None = None
+        self._body_rate_sp: np.ndarray | None = None
+        self._yawspeed_ff = math.nan
+        self._idle = True
+
+    # ---- position loop --------------------------------------------------------------
+    def estimate(self) -> Estimate:
+        st = self.estimator.status
+        return Estimate(self.estimator.position, self.estimator.velocity, self.estimator.yaw,
+                        st.local_position_valid, st.local_velocity_valid, st.attitude_valid)
+
+    def outer_update(self, t: float) -> None:
+        dt = 1.0 / self.outer_hz
+        self.estimator.predict_position(t, dt)
+        est = self.estimate()
+        vel = est.velocity
+        if self._prev_vel is None:
+            self._prev_vel = vel.copy()
+        vel_dot = self.vel_dot_lpf.apply((vel - self._prev_vel) / dt)
+        self._prev_vel = vel.copy()
+        sp = self.commander.update(t, est, self.thrust_sp)
+        self.active_setpoint = sp
+        self._body_rate_sp = None
+        self._yawspeed_ff = math.nan
+        if sp is None:
+            self._go_idle()
+            return
+        self._idle = False
+        if isinstance(sp, AttitudeSetpoint):
+            self.position_control.reset_integral()
+            if np.all(np.isfinite(sp.body_rates[:2])):
+                self._body_rate_sp = np.where(np.isfinite(sp.body_rates), sp.body_rates, 0.0)
+            else:
+                self.q_sp = sp.q_d / np.linalg.norm(sp.q_d)
+            self.thrust_sp = sp.thrust
+            self._yawspeed_ff = sp.yawspeed_ff
+            return
+        tilt = None
+        if self.commander.nav_state == NavState.AUTO_LAND:
+            tilt = math.radians(self.params["MPC_TILTMAX_LND"])
+        thr, ok = self.position_control.update(sp, est.position, vel, vel_dot, dt, tilt)
+        if not ok:
+            self._go_idle()
+            return
+        yaw_sp = sp.yaw if math.isfinite(sp.yaw) else est.yaw
+        self.q_sp, self.thrust_sp = thrust_to_attitude(thr, yaw_sp)
+        self._yawspeed_ff = sp.yawspeed
+        if not math.isfinite(sp.yaw) and not math.isfinite(sp.yawspeed):
+            self._yawspeed_ff = math.nan
+
+    def _go_idle(self) -> None:
+        self._idle = True
+        self.thrust_sp = 0.0
+        self.position_control.reset_integral()
+        self.rate_control.reset()
+        self.q_sp = self.estimator.q.copy()
+
+    # ---- rate loop ------------------------------------------------------------------
+    def inner_update(self, t: float, gyro: np.ndarray, accel: np.ndarray) -> np.ndarray:
+        dt = 1.0 / self.inner_hz
+        self.estimator.predict_attitude(gyro, accel, dt)
+        rate = self.rate_control.filter_gyro(gyro - self.estimator.gyro_bias)
+        if not self.commander.armed or self._idle:
+            self.motors = np.zeros(4)
+            self.rate_control.reset()
+            return self.motors
+        if self._body_rate_sp is not None:
+            rate_sp = self._body_rate_sp
+        else:
+            rate_sp = self.attitude_control.update(self.estimator.q, self.q_sp, self._yawspeed_ff)
+        self.rate_sp = rate_sp
+        landed = self.commander.landed_state == 1
+        rc = self.rate_control
+        rc.saturation_positive = self.allocator.saturation_positive
+        rc.saturation_negative = self.allocator.saturation_negative
+        torque = rc.update(rate, rate_sp, dt, landed)
+        self.torque_sp = torque
+        thrust = self.thrust_sp if self.fixed_thrust is None else self.fixed_thrust
+        self.motors = self.allocator.motor_outputs(self.allocator.allocate(torque, thrust))
+        return self.motors
+
+    # ---- sensors --------------------------------------------------------------------
+    def on_position_fix(self, sample: PositionSample, source: str) -> bool:
+        return self.estimator.fuse_position(sample, source)
+
+    def on_heading(self, yaw: float) -> None:
+        """Magnetometer-like heading (used when vision yaw is not fused)."""
+        if not int(self.params["EKF2_EV_CTRL"]) & 8:
+            self.estimator.fuse_yaw(yaw)
+
+    def tilt(self) -> float:
+        return math.acos(min(1.0, max(-1.0, quat_to_dcm(self.estimator.q)[2, 2])))

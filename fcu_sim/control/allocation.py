@@ -1,0 +1,96 @@
+"""Control allocation for a quadrotor X (PX4 ``control_allocator``, multirotor effectiveness).
+
+Each rotor i contributes force ``CT·axis`` and moment ``CT·(r_i × axis) − CT·KM_i·axis``
+with ``axis = (0, 0, −1)``; the pseudo-inverse of the effectiveness matrix is normalised as
+in PX4 so that a unit roll/pitch command uses the full motor range, and the collective
+column gives each motor the collective thrust. Saturation is resolved by giving up yaw
+first, then shifting the collective, then scaling roll/pitch; the saturated directions are
+reported back to the rate controller for its anti-windup.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fcu_sim.params import ParamStore
+
+
+class QuadXAllocator:
+    def __init__(self, rotor_positions: np.ndarray, rotor_spin: np.ndarray, km: float,
+                 params: ParamStore):
+        self.params = params
+        axis = np.array([0.0, 0.0, -1.0])
+        B = np.zeros((4, 4))  # rows: roll, pitch, yaw torque, collective thrust (-z)
+        for i in range(4):
+            r = np.asarray(rotor_positions[i], dtype=float)
+            moment = np.cross(r, axis) - rotor_spin[i] * km * axis
+            B[0:3, i] = moment
+            B[3, i] = 1.0
+        mix = np.linalg.pinv(B)  # motors x (roll, pitch, yaw, thrust)
+        # PX4 normalisation: roll and pitch share one scale, yaw its own, collective to 1
+        rp_scale = max(
+            math.sqrt(float(np.sum(mix[:, 0] ** 2)) / 2.0),
+            math.sqrt(float(np.sum(mix[:, 1] ** 2)) / 2.0),
+        )
+        yaw_scale = math.sqrt(float(np.sum(mix[:, 2] ** 2)) / 4.0)
+        mix[:, 0:2] /= rp_scale
+        mix[:, 2] /= yaw_scale
+        mix[:, 3] /= mix[:, 3].max()
+        self.mix = mix
+        self.saturation_positive = np.zeros(3, dtype=bool)
+        self.saturation_negative = np.zeros(3, dtype=bool)
+
+    def allocate(self, torque: np.ndarray, thrust: float) -> np.ndarray:
+        """Normalised motor thrusts (0..1) for normalised torques and collective thrust."""
+        mix = self.mix
+        rp = mix[:, 0:2] @ torque[0:2]
+        yaw = mix[:, 2] * torque[2]
+        coll = mix[:, 3] * thrust
+        self.saturation_positive[:] = False
+        self.saturation_negative[:] = False
+        u = coll + rp + yaw
+        if u.max() > 1.0 or u.min() < 0.0:
+            # 1) give up yaw as far as needed
+            k = 1.0
+            base = coll + rp
+            for i in range(4):
+                if yaw[i] > 0 and base[i] + yaw[i] > 1.0:
+                    k = min(k, max(0.0, (1.0 - base[i]) / yaw[i]))
+                elif yaw[i] < 0 and base[i] + yaw[i] < 0.0:
+                    k = min(k, max(0.0, -base[i] / yaw[i]))
+            if k < 1.0:
+                sign = torque[2] > 0
+                self.saturation_positive[2] = sign
+                self.saturation_negative[2] = not sign
+            u = base + k * yaw
+            # 2) shift the collective
+            if u.max() > 1.0 and u.min() - (u.max() - 1.0) >= 0.0:
+                u = u - (u.max() - 1.0)
+            elif u.min() < 0.0 and u.max() - u.min() <= 1.0:
+                u = u - u.min()
+            # 3) scale roll and pitch about the collective
+            if u.max() > 1.0 + 1e-9 or u.min() < -1e-9:
+                center = float(np.clip(thrust, 0.0, 1.0))
+                dev = u - center
+                scale = 1.0
+                for i in range(4):
+                    if dev[i] > 0:
+                        scale = min(scale, (1.0 - center) / dev[i])
+                    elif dev[i] < 0:
+                        scale = min(scale, center / -dev[i])
+                u = center + dev * max(scale, 0.0)
+                for a in (0, 1):
+                    self.saturation_positive[a] = torque[a] > 0
+                    self.saturation_negative[a] = torque[a] < 0
+        return np.clip(u, 0.0, 1.0)
+
+    def motor_outputs(self, thrusts: np.ndarray) -> np.ndarray:
+        """Motor commands from normalised thrusts through the inverse of ``THR_MDL_FAC``'s
+        curve ``f u² + (1 − f) u = T``."""
+        f = self.params["THR_MDL_FAC"]
+        if f < 1e-6:
+            return thrusts
+        b = 1.0 - f
+        return (-b + np.sqrt(b * b + 4.0 * f * thrusts)) / (2.0 * f)

@@ -1,0 +1,181 @@
+"""Position and velocity control to a thrust vector (PX4 ``PositionControl.cpp``).
+
+.. math::
+
+    v_{sp} = v_{ff} + K_p \\odot (p_{sp} - p), \\qquad
+    a_{sp} = a_{ff} + K_v \\odot e_v + I - K_d \\odot \\dot v
+
+NaN set-point components are "not set" (PX4 semantics): a NaN position component drops
+the P term on that axis, a NaN velocity leaves only what the position gives, a NaN
+acceleration adds nothing. The thrust vector follows from ``a_sp`` with the tilt limit and
+vertical priority, and the integrator has PX4's anti-windup.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fcu_sim.params import ParamStore
+
+G = 9.81
+
+
+@dataclass
+class TrajectorySetpoint:
+    """PX4 ``trajectory_setpoint``: NED position, velocity, acceleration; NaN = not set."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    yaw: float = math.nan
+    yawspeed: float = math.nan
+
+    @staticmethod
+    def empty() -> TrajectorySetpoint:
+        nan3 = np.full(3, math.nan)
+        return TrajectorySetpoint(nan3.copy(), nan3.copy(), nan3.copy())
+
+    @staticmethod
+    def hold(position: np.ndarray, yaw: float) -> TrajectorySetpoint:
+        sp = TrajectorySetpoint.empty()
+        sp.position = np.array(position, dtype=float)
+        sp.yaw = yaw
+        return sp
+
+    def is_valid(self) -> bool:
+        """At least one of position, velocity, acceleration is set on every axis."""
+        return bool(
+            np.all(np.isfinite(self.position) | np.isfinite(self.velocity)
+                   | np.isfinite(self.acceleration))
+        )
+
+
+def _constrain_xy(v0: np.ndarray, v1: np.ndarray, max_norm: float) -> np.ndarray:
+    """``v0 + v1`` limited to ``max_norm``, giving ``v0`` priority (PX4 ``constrainXY``)."""
+    total = v0 + v1
+    if np.linalg.norm(total) <= max_norm:
+        return total
+    if np.linalg.norm(v0) >= max_norm:
+        return v0 / np.linalg.norm(v0) * max_norm
+    if np.linalg.norm(v1) < 1e-9:
+        return v0
+    # largest s in [0, 1] with |v0 + s v1| = max_norm
+    a = float(v1 @ v1)
+    b = 2.0 * float(v0 @ v1)
+    c = float(v0 @ v0) - max_norm**2
+    s = (-b + math.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a)
+    return v0 + s * v1
+
+
+class PositionControl:
+    """Stepped position/velocity controller. ``update`` returns the NED thrust vector
+    (normalised, negative z is up) and whether the output is usable."""
+
+    def __init__(self, params: ParamStore):
+        self.params = params
+        self._version = -1
+        self.vel_int = np.zeros(3)
+        self.vel_sp = np.zeros(3)
+        self.acc_sp = np.zeros(3)
+        self.thr_sp = np.zeros(3)
+        self._reload()
+
+    def _reload(self) -> None:
+        p = self.params
+        self.Kp = np.array([p["MPC_XY_P"], p["MPC_XY_P"], p["MPC_Z_P"]])
+        self.Kv = np.array([p["MPC_XY_VEL_P_ACC"], p["MPC_XY_VEL_P_ACC"], p["MPC_Z_VEL_P_ACC"]])
+        self.Ki = np.array([p["MPC_XY_VEL_I_ACC"], p["MPC_XY_VEL_I_ACC"], p["MPC_Z_VEL_I_ACC"]])
+        self.Kd = np.array([p["MPC_XY_VEL_D_ACC"], p["MPC_XY_VEL_D_ACC"], p["MPC_Z_VEL_D_ACC"]])
+        self.vel_max_xy = p["MPC_XY_VEL_MAX"]
+        self.vel_max_up = p["MPC_Z_VEL_MAX_UP"]
+        self.vel_max_dn = p["MPC_Z_VEL_MAX_DN"]
+        self.thr_hover = p["MPC_THR_HOVER"]
+        self.thr_min = p["MPC_THR_MIN"]
+        self.thr_max = p["MPC_THR_MAX"]
+        self.thr_xy_marg = p["MPC_THR_XY_MARG"]
+        self.tilt_max = math.radians(p["MPC_TILTMAX_AIR"])
+        self._version = p.version
+
+    def reset_integral(self) -> None:
+        self.vel_int[:] = 0.0
+
+    def update(
+        self,
+        sp: TrajectorySetpoint,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        vel_dot: np.ndarray,
+        dt: float,
+        tilt_max: float | None = None,
+    ) -> tuple[np.ndarray, bool]:
+        if self._version != self.params.version:
+            self._reload()
+        dt = min(max(dt, 0.002), 0.04)  # PX4 clamps dt to 2-40 ms
+        # --- position P, eq. v_sp = v_ff + Kp (p_sp - p)
+        vel_sp_pos = np.where(np.isfinite(sp.position), (sp.position - pos) * self.Kp, 0.0)
+        vel_ff = np.where(np.isfinite(sp.velocity), sp.velocity, 0.0)
+        has_vel = np.isfinite(sp.position) | np.isfinite(sp.velocity)
+        vel_sp = vel_sp_pos + vel_ff
+        vel_sp[:2] = _constrain_xy(vel_sp_pos[:2], vel_ff[:2], self.vel_max_xy)
+        vel_sp[2] = min(max(vel_sp[2], -self.vel_max_up), self.vel_max_dn)
+        vel_sp = np.where(has_vel, vel_sp, math.nan)
+        self.vel_sp = vel_sp
+        # --- velocity PID, D on measured acceleration
+        vel_error = np.where(np.isfinite(vel_sp), vel_sp - vel, 0.0)
+        acc_fb = np.where(np.isfinite(vel_sp), self.Kv * vel_error + self.vel_int
+                          - self.Kd * vel_dot, 0.0)
+        acc_sp = acc_fb + np.where(np.isfinite(sp.acceleration), sp.acceleration, 0.0)
+        self.acc_sp = acc_sp
+        thr_sp = self._acceleration_to_thrust(acc_sp, tilt_max)
+        # --- vertical anti-windup: stop integrating when thrust is at a limit
+        if (thr_sp[2] >= -self.thr_min and vel_error[2] >= 0.0) or (
+            thr_sp[2] <= -self.thr_max and vel_error[2] <= 0.0
+        ):
+            vel_error[2] = 0.0
+        # --- vertical priority with a horizontal margin
+        thr_xy = thr_sp[:2]
+        thr_xy_norm = float(np.linalg.norm(thr_xy))
+        allocated_xy = min(thr_xy_norm, self.thr_xy_marg)
+        thr_z_max = math.sqrt(max(self.thr_max**2 - allocated_xy**2, 0.0))
+        thr_sp[2] = max(thr_sp[2], -thr_z_max)
+        thr_max_xy = math.sqrt(max(self.thr_max**2 - thr_sp[2] ** 2, 0.0))
+        if thr_xy_norm > thr_max_xy:
+            thr_sp[:2] = thr_xy / thr_xy_norm * thr_max_xy
+        # --- horizontal tracking anti-windup
+        acc_produced_xy = thr_sp[:2] * (G / self.thr_hover)
+        if float(acc_sp[:2] @ acc_sp[:2]) > float(acc_produced_xy @ acc_produced_xy):
+            arw_gain = 2.0 / self.Kv[0]
+            vel_error[:2] -= arw_gain * (acc_sp[:2] - acc_produced_xy)
+        self.vel_int = self.vel_int + vel_error * self.Ki * dt
+        self.vel_int[2] = min(max(self.vel_int[2], -G), G)
+        self.thr_sp = thr_sp
+        ok = bool(np.all(np.isfinite(thr_sp)))
+        return thr_sp, ok
+
+    def _acceleration_to_thrust(self, acc_sp: np.ndarray, tilt_max: float | None) -> np.ndarray:
+        body_z = np.array([-acc_sp[0], -acc_sp[1], G])
+        body_z /= np.linalg.norm(body_z)
+        body_z = _limit_tilt(body_z, self.tilt_max if tilt_max is None else tilt_max)
+        collective = acc_sp[2] * (self.thr_hover / G) - self.thr_hover
+        collective /= float(body_z[2])
+        collective = min(collective, -self.thr_min)
+        return body_z * collective
+
+
+def _limit_tilt(body_unit: np.ndarray, max_angle: float) -> np.ndarray:
+    """Rotate ``body_unit`` towards world up until its tilt is at most ``max_angle``."""
+    up = np.array([0.0, 0.0, 1.0])
+    dot = min(max(float(body_unit @ up), -1.0), 1.0)
+    angle = math.acos(dot)
+    if angle <= max_angle:
+        return body_unit
+    rejection = body_unit - dot * up
+    n = float(np.linalg.norm(rejection))
+    if n < 1e-9:
+        rejection = np.array([1.0, 0.0, 0.0])
+    else:
+        rejection /= n
+    return math.cos(max_angle) * up + math.sin(max_angle) * rejection

@@ -1,0 +1,83 @@
+"""Body-rate PID (PX4 ``lib/rate_control/rate_control.cpp``).
+
+.. math::
+
+    \\tau = K \\odot (P e + I - D \\dot\\omega_{meas} + FF\\,\\omega_{sp}),
+    \\quad e = \\omega_{sp} - \\omega
+
+The integral is scaled by ``max(0, 1 - (e / 400°/s)²)``, held in a saturated direction,
+frozen while landed, reset when disarmed and clamped to ``MC_*R_INT_LIM``. The gyro is
+low-passed at ``IMU_GYRO_CUTOFF`` and the D-term input at ``IMU_DGYRO_CUTOFF``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fcu_sim.control.filters import LowPass2p
+from fcu_sim.params import ParamStore
+
+_AXES = (("ROLLRATE", "RR"), ("PITCHRATE", "PR"), ("YAWRATE", "YR"))
+_I_FACTOR_RATE = math.radians(400.0)
+
+
+class RateControl:
+    """Stepped rate controller; ``update`` returns the normalised torque command (-1..1)."""
+
+    def __init__(self, params: ParamStore, sample_hz: float):
+        self.params = params
+        self.sample_hz = sample_hz
+        self._version = -1
+        self.integral = np.zeros(3)
+        self._prev_rate: np.ndarray | None = None
+        self.saturation_positive = np.zeros(3, dtype=bool)
+        self.saturation_negative = np.zeros(3, dtype=bool)
+        self._reload()
+
+    def _reload(self) -> None:
+        p = self.params
+        self.k = np.array([p[f"MC_{a}_K"] for a, _ in _AXES])
+        self.gain_p = self.k * np.array([p[f"MC_{a}_P"] for a, _ in _AXES])
+        self.gain_i = self.k * np.array([p[f"MC_{a}_I"] for a, _ in _AXES])
+        self.gain_d = self.k * np.array([p[f"MC_{a}_D"] for a, _ in _AXES])
+        self.gain_ff = self.k * np.array([p[f"MC_{a}_FF"] for a, _ in _AXES])
+        self.int_lim = np.array([p[f"MC_{s}_INT_LIM"] for _, s in _AXES])
+        self.gyro_lpf = LowPass2p(self.sample_hz, p["IMU_GYRO_CUTOFF"])
+        self.dgyro_lpf = LowPass2p(self.sample_hz, p["IMU_DGYRO_CUTOFF"])
+        self._version = self.params.version
+
+    def reset(self) -> None:
+        self.integral[:] = 0.0
+
+    def filter_gyro(self, gyro: np.ndarray) -> np.ndarray:
+        """Low-passed body rates (the 'vehicle_angular_velocity' of PX4)."""
+        if self._version != self.params.version:
+            self._reload()
+        return self.gyro_lpf.apply(gyro)
+
+    def update(self, rate: np.ndarray, rate_sp: np.ndarray, dt: float, landed: bool) -> np.ndarray:
+        """``rate`` is the filtered gyro (see :meth:`filter_gyro`), FRD rad/s."""
+        if self._prev_rate is None:
+            self._prev_rate = rate.copy()
+        angular_accel = self.dgyro_lpf.apply((rate - self._prev_rate) / dt)
+        self._prev_rate = rate.copy()
+        rate_error = rate_sp - rate
+        torque = (
+            self.gain_p * rate_error
+            + self.integral
+            - self.gain_d * angular_accel
+            + self.gain_ff * rate_sp
+        )
+        if not landed:
+            self._update_integral(rate_error, dt)
+        return torque
+
+    def _update_integral(self, rate_error: np.ndarray, dt: float) -> None:
+        e = rate_error.copy()
+        e[self.saturation_positive] = np.minimum(e[self.saturation_positive], 0.0)
+        e[self.saturation_negative] = np.maximum(e[self.saturation_negative], 0.0)
+        i_factor = np.maximum(0.0, 1.0 - (e / _I_FACTOR_RATE) ** 2)
+        candidate = self.integral + i_factor * self.gain_i * e * dt
+        self.integral = np.clip(candidate, -self.int_lim, self.int_lim)

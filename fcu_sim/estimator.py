@@ -1,0 +1,186 @@
+"""State estimator: IMU prediction fused with external vision or a GPS-like position.
+
+Two parts, as a small EKF2 stand-in:
+
+* **attitude** -- gyro integration with bias estimation, corrected towards the measured
+  specific force (minus the kinematic acceleration estimated by the position filter, so
+  that manoeuvres do not bias the tilt) and towards a heading source (vision yaw when
+  ``EKF2_EV_CTRL`` bit 8 is set, else a magnetometer-like true heading with noise);
+* **position / velocity / accelerometer bias** -- a linear Kalman filter (filterpy) with the
+  rotated specific force as input and position fixes from vision (``EKF2_EV_CTRL`` bits 1
+  and 2, noise ``EKF2_EVP_NOISE``) or, with no vision configured, from the GPS-like sensor
+  (``EKF2_GPS_CTRL``, ``EKF2_GPS_P_NOISE``).
+
+Validity flags follow EKF2's: the local position is valid while an aiding source has been
+fused within ``EKF2_NOAID_TOUT``; after that the filter keeps predicting (dead reckoning)
+and reports the position invalid, which the commander acts upon.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from fcu_sim.params import ParamStore
+from fcu_sim.physics.rotation import quat_multiply, quat_to_dcm, quat_to_euler, wrap_pi
+from fcu_sim.physics.sensors import PositionSample
+
+G = 9.81
+EV_HPOS, EV_VPOS, EV_VEL, EV_YAW = 1, 2, 4, 8
+GPS_HPOS, GPS_ALT = 1, 2
+
+
+@dataclass
+class EstimatorStatus:
+    attitude_valid: bool = False
+    local_position_valid: bool = False
+    local_velocity_valid: bool = False
+    z_valid: bool = False
+    yaw_aligned: bool = False
+    vision_fused: bool = False
+    gps_fused: bool = False
+    dead_reckoning: bool = False
+    time_last_aiding: float = -math.inf
+
+
+class Estimator:
+    """Stepped estimator. Call :meth:`predict_attitude` at the IMU rate,
+    :meth:`predict_position` at the filter rate and :meth:`fuse_position` on each fix."""
+
+    def __init__(self, params: ParamStore, q0: np.ndarray | None = None):
+        self.params = params
+        self.q = np.array([1.0, 0.0, 0.0, 0.0]) if q0 is None else np.array(q0, dtype=float)
+        self.gyro_bias = np.zeros(3)
+        self.rates = np.zeros(3)
+        self.kf = KalmanFilter(dim_x=9, dim_z=3, dim_u=3)
+        self.kf.x = np.zeros((9, 1))
+        self.kf.P = np.diag([1.0] * 3 + [0.25] * 3 + [0.01] * 3)
+        self.kf.H = np.hstack([np.eye(3), np.zeros((3, 6))])
+        self._dt = -1.0
+        self.acc_ned = np.zeros(3)  # kinematic acceleration estimate (NED)
+        self._acc_sum = np.zeros(3)
+        self._acc_n = 0
+        self.status = EstimatorStatus(attitude_valid=True)
+        self._t = 0.0
+
+    # ---- attitude -------------------------------------------------------------------
+    def predict_attitude(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
+        """Integrate the gyro and correct the tilt with the specific force."""
+        omega = gyro - self.gyro_bias
+        R = quat_to_dcm(self.q)
+        # expected specific force in body: R^T (a - g)
+        f_expected = R.T @ (self.acc_ned - np.array([0.0, 0.0, G]))
+        n_m = float(np.linalg.norm(accel))
+        n_e = float(np.linalg.norm(f_expected))
+        if n_m > 1e-3 and n_e > 1e-3:
+            # rotate the estimate so that expected -> measured (both body frame)
+            err = np.cross(accel / n_m, f_expected / n_e)
+            omega = omega + 2.0 * err
+            self.gyro_bias = self.gyro_bias - 0.02 * err * dt
+        self.rates = omega
+        self.q = _integrate_quat(self.q, omega, dt)
+        self._acc_sum += R @ accel
+        self._acc_n += 1
+
+    def fuse_yaw(self, yaw_meas: float, dt_since: float = 0.02) -> None:
+        """Pull the heading towards a yaw measurement (complementary, ~1 s time constant)."""
+        _, _, yaw = quat_to_euler(self.q)
+        err = wrap_pi(yaw_meas - yaw)
+        gain = min(1.0, 2.0 * dt_since) if self.status.yaw_aligned else 1.0
+        dq = np.array([math.cos(0.5 * gain * err), 0.0, 0.0, math.sin(0.5 * gain * err)])
+        self.q = quat_multiply(dq, self.q)  # rotation about world down
+        self.status.yaw_aligned = True
+
+    # ---- position -------------------------------------------------------------------
+    def predict_position(self, t: float, dt: float) -> None:
+        """Propagate p, v, accelerometer bias with the mean rotated specific force."""
+        self._t = t
+        if self._acc_n == 0:
+            return
+        f_ned = self._acc_sum / self._acc_n
+        self._acc_sum = np.zeros(3)
+        self._acc_n = 0
+        if dt != self._dt:
+            self._set_dt(dt)
+        a = f_ned + np.array([0.0, 0.0, G])
+        kf = self.kf
+        kf.predict(u=a.reshape(3, 1))
+        self.acc_ned = a - kf.x[6:9, 0]
+        timeout = self.params["EKF2_NOAID_TOUT"] * 1e-6
+        aided = (t - self.status.time_last_aiding) <= timeout
+        st = self.status
+        st.dead_reckoning = not aided and st.time_last_aiding > -math.inf
+        st.local_position_valid = aided
+        st.local_velocity_valid = aided
+        st.z_valid = aided
+
+    def _set_dt(self, dt: float) -> None:
+        self._dt = dt
+        I3 = np.eye(3)
+        Z3 = np.zeros((3, 3))
+        F = np.block([[I3, dt * I3, -0.5 * dt * dt * I3], [Z3, I3, -dt * I3], [Z3, Z3, I3]])
+        B = np.vstack([0.5 * dt * dt * I3, dt * I3, Z3])
+        sa = self.params["EKF2_ACC_NOISE"]
+        q_v = sa * sa * dt
+        q_b = (1e-3) ** 2 * dt
+        self.kf.F = F
+        self.kf.B = B
+        self.kf.Q = np.diag([0.25 * q_v * dt * dt] * 3 + [q_v] * 3 + [q_b] * 3)
+
+    def fuse_position(self, sample: PositionSample, source: str) -> bool:
+        """Fuse a position fix from ``source`` ('vision' or 'gps'); return True if used."""
+        p = self.params
+        if source == "vision":
+            bits = int(p["EKF2_EV_CTRL"])
+            mask = np.array([bits & EV_HPOS, bits & EV_HPOS, bits & EV_VPOS], dtype=bool)
+            std = p["EKF2_EVP_NOISE"]
+            if bits & EV_YAW and math.isfinite(sample.yaw):
+                self.fuse_yaw(sample.yaw)
+        else:
+            bits = int(p["EKF2_GPS_CTRL"])
+            if int(p["EKF2_EV_CTRL"]) & (EV_HPOS | EV_VPOS):
+                return False  # vision configured: the GPS-like source is off
+            mask = np.array([bits & GPS_HPOS, bits & GPS_HPOS, bits & GPS_ALT], dtype=bool)
+            std = p["EKF2_GPS_P_NOISE"]
+        z = np.asarray(sample.position, dtype=float)
+        if not mask.any() or not np.all(np.isfinite(z[mask])):
+            return False
+        idx = np.flatnonzero(mask)
+        H = np.zeros((idx.size, 9))
+        H[np.arange(idx.size), idx] = 1.0
+        R = np.eye(idx.size) * std * std
+        self.kf.update(z[idx].reshape(-1, 1), R=R, H=H)
+        st = self.status
+        st.time_last_aiding = self._t
+        st.vision_fused = source == "vision"
+        st.gps_fused = source == "gps"
+        return True
+
+    # ---- outputs --------------------------------------------------------------------
+    @property
+    def position(self) -> np.ndarray:
+        return self.kf.x[0:3, 0].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.kf.x[3:6, 0].copy()
+
+    @property
+    def yaw(self) -> float:
+        return quat_to_euler(self.q)[2]
+
+    def reset_heading(self, yaw: float) -> None:
+        self.fuse_yaw(yaw)
+
+
+def _integrate_quat(q: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
+    angle = float(np.linalg.norm(omega)) * dt
+    if angle < 1e-12:
+        return q
+    axis = omega / np.linalg.norm(omega)
+    dq = np.array([math.cos(angle / 2), *(axis * math.sin(angle / 2))])
+    qn = quat_multiply(q, dq)
+    return qn / np.linalg.norm(qn)

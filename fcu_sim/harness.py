@@ -1,0 +1,265 @@
+"""Deterministic in-process simulation: physics, sensors, estimator, cascade and user tasks
+stepped at their own rates on sim time, with a small scripting API.
+
+::
+
+    sim = Simulation.create("antx", seed=1)
+    sim.arm(); sim.takeoff(2.0); sim.run(8.0)
+    sim.start_offboard()            # streams the current hold position first
+    sim.send_position([1.0, 0.0, -2.0]); sim.run(5.0)
+    print(sim.truth.position, sim.estimate.position)
+
+Time is an integer count of physics ticks (1 kHz by default), so runs are exactly
+repeatable; every noise source draws from a generator seeded from ``seed``. Tasks (the
+FCC and GCS cores, scripted set-point streams) run at a period that is a multiple of the
+tick; physics between two events is integrated in one jitted batch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from fcu_sim.autopilot import Autopilot
+from fcu_sim.commander import AttitudeSetpoint, LandedState, NavState
+from fcu_sim.control.position import TrajectorySetpoint
+from fcu_sim.physics.quadrotor import Quadrotor, rk4_steps
+from fcu_sim.physics.rotation import quat_to_euler
+from fcu_sim.physics.sensors import Imu, ImuParams, PositionSensor
+from fcu_sim.vehicle import Vehicle, load_vehicle
+
+
+@dataclass(frozen=True)
+class Truth:
+    t: float
+    position: np.ndarray
+    velocity: np.ndarray
+    quaternion: np.ndarray
+    rates: np.ndarray
+    on_ground: bool
+
+    @property
+    def euler(self) -> tuple[float, float, float]:
+        return quat_to_euler(self.quaternion)
+
+
+@dataclass
+class _Task:
+    period: int
+    next_tick: int
+    fn: Callable[[Simulation, float], None]
+    name: str
+
+
+class Simulation:
+    """One vehicle flying in-process. See the module docstring."""
+
+    def __init__(self, vehicle: Vehicle, seed: int = 0, noise: bool = True,
+                 x0: np.ndarray | None = None, setpoint_delay: float | None = None):
+        self.vehicle = vehicle
+        self.seed = seed
+        self.params = vehicle.param_store()
+        root = np.random.SeedSequence(seed)
+        rng_imu, rng_vis, rng_gps = (np.random.default_rng(s) for s in root.spawn(3))
+        rates = vehicle.rates
+        self.dt = 1.0 / rates.physics_hz
+        self.tick = 0
+        self.body = Quadrotor(vehicle.body, x0)
+        imu_p = vehicle.imu if noise else ImuParams().scaled(0.0)
+        self.imu = Imu(imu_p, rates.inner_hz, rng_imu)
+        vis_p, gps_p = vehicle.vision, vehicle.gps
+        if not noise:
+            vis_p = replace(vis_p, position_std=0.0, yaw_std=0.0)
+            gps_p = replace(gps_p, position_std=0.0, yaw_std=0.0)
+        self.vision = PositionSensor(vis_p, rng_vis)
+        self.gps = PositionSensor(gps_p, rng_gps)
+        self.vision_enabled = True  # the cameras see the vehicle (a dropout clears it)
+        fixed = None
+        if vehicle.body.rig:
+            fixed = vehicle.hover_thrust
+        self.autopilot = Autopilot(self.params, vehicle.body.rotor_positions,
+                                   vehicle.body.rotor_spin, vehicle.body.k_m, rates.inner_hz,
+                                   rates.outer_hz, fixed_thrust=fixed)
+        self.autopilot.estimator.q = self.body.quaternion.copy()
+        self.autopilot.estimator.kf.x[0:3, 0] = self.body.position
+        self.setpoint_delay = vehicle.setpoint_link.delay if setpoint_delay is None \
+            else setpoint_delay
+        self._link: deque[tuple[int, TrajectorySetpoint | AttitudeSetpoint]] = deque()
+        self._tasks: list[_Task] = []
+        self._inner_period = round(rates.physics_hz / rates.inner_hz)
+        self._outer_period = round(rates.physics_hz / rates.outer_hz)
+        self._vis_period = max(1, round(rates.physics_hz / vis_p.rate_hz))
+        self._gps_period = max(1, round(rates.physics_hz / gps_p.rate_hz))
+        self._omega_ref = np.zeros(4)
+        self.rejected_setpoints = 0
+
+    @classmethod
+    def create(cls, vehicle: str = "antx", profile: str | None = None, **kw) -> Simulation:
+        return cls(load_vehicle(vehicle, profile), **kw)
+
+    # ---- time -----------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return self.tick * self.dt
+
+    def add_task(self, period_s: float, fn: Callable[[Simulation, float], None],
+                 name: str = "task", start_s: float | None = None) -> None:
+        """Run ``fn(sim, t)`` every ``period_s`` (rounded to whole ticks)."""
+        period = max(1, round(period_s / self.dt))
+        start = self.tick if start_s is None else round(start_s / self.dt)
+        self._tasks.append(_Task(period, start, fn, name))
+
+    def remove_task(self, name: str) -> None:
+        self._tasks = [t for t in self._tasks if t.name != name]
+
+    def run(self, seconds: float) -> None:
+        """Advance sim time by ``seconds``."""
+        end = self.tick + round(seconds / self.dt)
+        while self.tick < end:
+            self._step_until(end)
+
+    def run_until(self, predicate: Callable[[Simulation], bool], timeout: float,
+                  check_every: float = 0.05) -> bool:
+        """Run until ``predicate(sim)`` holds (checked every ``check_every`` s) or timeout."""
+        end = self.t + timeout
+        while self.t < end - 1e-9:
+            if predicate(self):
+                return True
+            self.run(min(check_every, end - self.t))
+        return predicate(self)
+
+    def _next_event(self, end: int) -> int:
+        tick = self.tick
+        candidates = [end]
+        for period in (self._inner_period, self._outer_period, self._vis_period,
+                       self._gps_period):
+            candidates.append((tick // period + 1) * period if tick % period else tick)
+        candidates.extend(task.next_tick for task in self._tasks)
+        if self._link:
+            candidates.append(self._link[0][0])
+        nxt = min(c for c in candidates if c >= tick)
+        return nxt
+
+    def _step_until(self, end: int) -> None:
+        nxt = self._next_event(end)
+        if nxt > self.tick:
+            n = nxt - self.tick
+            b = self.body
+            b.x, b.on_ground = rk4_steps(b.x, self._omega_ref, b.params.kernel_params, b.f_ext,
+                                         b.tau_ext, b.wind, self.dt, n)
+            self.tick = nxt
+            if self.tick >= end:
+                # events exactly at ``end`` run at the start of the next call
+                return
+        self._events()
+        # always advance at least one tick
+        b = self.body
+        b.x, b.on_ground = rk4_steps(b.x, self._omega_ref, b.params.kernel_params, b.f_ext,
+                                     b.tau_ext, b.wind, self.dt, 1)
+        self.tick += 1
+
+    def _events(self) -> None:
+        tick, t = self.tick, self.t
+        ap = self.autopilot
+        while self._link and self._link[0][0] <= tick:
+            sp = self._link.popleft()[1]
+            if not ap.commander.offboard_setpoint(t, sp):
+                self.rejected_setpoints += 1
+        yaw = quat_to_euler(self.body.quaternion)[2]
+        if tick % self._vis_period == 0 and self.vision_enabled:
+            for s in self.vision.poll(t, self.body.position.copy(), yaw):
+                ap.on_position_fix(s, "vision")
+        if tick % self._gps_period == 0:
+            for s in self.gps.poll(t, self.body.position.copy(), yaw):
+                ap.on_position_fix(s, "gps")
+                ap.on_heading(s.yaw)
+        for task in list(self._tasks):
+            if task.next_tick <= tick:
+                task.next_tick += task.period
+                task.fn(self, t)
+        if tick % self._outer_period == 0:
+            ap.outer_update(t)
+        if tick % self._inner_period == 0:
+            gyro, accel = self.imu.sample(self.body.rates.copy(), self.body.specific_force_frd())
+            motors = ap.inner_update(t, gyro, accel)
+            self._omega_ref = motors * self.vehicle.body.omega_max
+
+    # ---- scripting API --------------------------------------------------------------
+    @property
+    def truth(self) -> Truth:
+        b = self.body
+        return Truth(self.t, b.position.copy(), b.velocity.copy(), b.quaternion.copy(),
+                     b.rates.copy(), bool(b.on_ground))
+
+    @property
+    def estimate(self):
+        return self.autopilot.estimate()
+
+    @property
+    def commander(self):
+        return self.autopilot.commander
+
+    @property
+    def armed(self) -> bool:
+        return self.commander.armed
+
+    @property
+    def nav_state(self) -> NavState:
+        return self.commander.nav_state
+
+    @property
+    def landed_state(self) -> LandedState:
+        return self.commander.landed_state
+
+    def warm_up(self, seconds: float = 1.0) -> None:
+        """Let the estimator converge on the ground before arming."""
+        self.run(seconds)
+
+    def arm(self, force: bool = False) -> bool:
+        if self.t < 0.5:
+            self.warm_up(0.5 - self.t)
+        return self.commander.arm(self.t, force)[0]
+
+    def disarm(self, force: bool = False) -> bool:
+        return self.commander.disarm(self.t, force)[0]
+
+    def takeoff(self, altitude: float = math.nan) -> bool:
+        return self.commander.takeoff(self.t, altitude)[0]
+
+    def land(self) -> bool:
+        return self.commander.land(self.t)[0]
+
+    def hold(self) -> bool:
+        return self.commander.set_mode(NavState.AUTO_LOITER, self.t)[0]
+
+    def set_mode(self, mode: NavState) -> bool:
+        return self.commander.set_mode(mode, self.t)[0]
+
+    def send(self, sp: TrajectorySetpoint | AttitudeSetpoint) -> None:
+        """Send an offboard set-point through the modelled set-point link."""
+        self._link.append((self.tick + round(self.setpoint_delay / self.dt), sp))
+
+    def send_position(self, position_ned, yaw: float = math.nan) -> None:
+        self.send(TrajectorySetpoint.hold(np.asarray(position_ned, dtype=float), yaw))
+
+    def send_attitude(self, q_d, thrust: float) -> None:
+        self.send(AttitudeSetpoint(np.asarray(q_d, dtype=float), float(thrust)))
+
+    def stream_position(self, fn: Callable[[float], np.ndarray], rate_hz: float = 20.0,
+                        yaw: float = 0.0, name: str = "offboard") -> None:
+        """Stream ``fn(t)`` as position set-points at ``rate_hz`` (replacing a stream of the
+        same name)."""
+        self.remove_task(name)
+        self.add_task(1.0 / rate_hz, lambda sim, t: sim.send_position(fn(t), yaw), name)
+
+    def start_offboard(self, rate_hz: float = 20.0) -> bool:
+        """Stream the current hold position, wait for the stream, switch to OFFBOARD."""
+        hold = self.estimate.position.copy()
+        yaw = self.estimate.yaw
+        self.stream_position(lambda t: hold, rate_hz, yaw)
+        self.run(self.setpoint_delay + 0.2)
+        return self.set_mode(NavState.OFFBOARD)
