@@ -134,7 +134,7 @@ class QILCUpdater:
 
     def unconstrained(self, U_j: np.ndarray, target: np.ndarray) -> np.ndarray:
         """Closed-form minimiser of eq. (9.6) (Cholesky solve of the normal equations)."""
-        return sla.cho_solve(self._chol, self.rhs(U_j, target))
+        return sla.cho_solve(self._chol, self.rhs(U_j, target), check_finite=False)
 
     def cost(self, U: np.ndarray, U_j: np.ndarray, target: np.ndarray) -> float:
         """J(U) of eq. (9.6) (with W_u U^T U, eq. 8.33)."""
