@@ -1,9 +1,9 @@
 """Error norms and amplitude spectrum used by Tables 3.1 / 4.1 and Figs. 3.6 / 4.5.
 
 The thesis does not define its "Error 2-norm" (Tables 3.1, 4.1). Its numbers bound the
-reading: ``||e||_2 / ||e||_inf`` is 93 for Controller B of Table 3.1 and 55 for
+reading: ``||e||_2 / ||e||_inf`` is 63 for Controller B of Table 3.1 and 55 for
 Controller C of Table 4.1, so a continuous L2 norm :math:`\\sqrt{\\int_0^T |e|^2 dt}` would
-need a horizon of at least 93**2 ~ 8,700 s (3,000 s for 4.1) -- far beyond what the
+need a horizon of at least 63**2 ~ 4,000 s (3,000 s for 4.1) -- far beyond what the
 figures show. Both tables are consistent with the *vector 2-norm of the logged samples*
 (MATLAB ``norm(e)``), :math:`\\sqrt{\\sum_k |e(t_k)|^2}`, which has the unit of e
 (Table 4.1 writes rad/s). We report that (at a stated log step) as the primary number,
