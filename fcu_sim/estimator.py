@@ -50,6 +50,9 @@ class Estimator:
     """Stepped estimator. Call :meth:`predict_attitude` at the IMU rate,
     :meth:`predict_position` at the filter rate and :meth:`fuse_position` on each fix."""
 
+    K_TILT = 2.0  # rad/s per rad: tilt correction (time constant 0.5 s)
+    K_BIAS = 0.02  # 1/s²: gyro-bias learning; slow (tilt and accel bias are not separable)
+
     def __init__(self, params: ParamStore, q0: np.ndarray | None = None):
         self.params = params
         self.q = np.array([1.0, 0.0, 0.0, 0.0]) if q0 is None else np.array(q0, dtype=float)
@@ -78,8 +81,8 @@ class Estimator:
         if n_m > 1e-3 and n_e > 1e-3:
             # rotate the estimate so that expected -> measured (both body frame)
             err = np.cross(accel / n_m, f_expected / n_e)
-            omega = omega + 2.0 * err
-            self.gyro_bias = self.gyro_bias - 0.02 * err * dt
+            omega = omega + self.K_TILT * err  # complementary PI: P pulls the tilt,
+            self.gyro_bias = self.gyro_bias - self.K_BIAS * err * dt  # I learns gyro bias
         self.rates = omega
         self.q = _integrate_quat(self.q, omega, dt)
         self._acc_sum += R @ accel

@@ -103,6 +103,16 @@ def load_vehicle(name_or_path: str, profile: str | None = None) -> Vehicle:
                                              f"{', '.join(available_vehicles())})")
     data = load_yaml(path)
     source = str(path)
+    base = data.pop("extends", None)
+    if base is not None:
+        base_path = VEHICLE_DIR / f"{base}.yaml"
+        if not isinstance(base, str) or not base_path.is_file():
+            raise ConfigError(source, "extends", f"= {base!r}, must name a vehicle file "
+                                                 f"(available: {', '.join(available_vehicles())})")
+        parent = load_yaml(base_path)
+        parent.pop("profiles", None)
+        parent.pop("default_profile", None)
+        data = _merge(parent, data)
     profiles = data.pop("profiles", {}) or {}
     if not isinstance(profiles, dict):
         raise ConfigError(source, "profiles", "must be a mapping of profile name to overrides")

@@ -14,12 +14,16 @@ import numpy as np
 
 @dataclass(frozen=True)
 class ImuParams:
-    """Noise densities in units/√Hz, bias random walks in units/s/√Hz, initial bias std."""
+    """Noise densities in units/√Hz, bias random walks in units/s/√Hz, initial bias std.
 
-    gyro_noise_density: float = 1.8e-4  # rad/s/√Hz (PX4 SITL's ADIS16448 model)
+    White noise as PX4 SITL's ADIS16448 model; bias random walks of a current consumer MEMS
+    IMU (in-run bias instability ~1e-4 m/s², ~1e-5 rad/s over the minutes of a flight).
+    """
+
+    gyro_noise_density: float = 1.8e-4  # rad/s/√Hz
     accel_noise_density: float = 1.86e-3  # m/s²/√Hz
-    gyro_bias_walk: float = 3.9e-5  # rad/s²/√Hz
-    accel_bias_walk: float = 6.0e-3  # m/s³/√Hz
+    gyro_bias_walk: float = 1.0e-5  # rad/s²/√Hz
+    accel_bias_walk: float = 3.0e-4  # m/s³/√Hz
     gyro_bias_init: float = 2.0e-3  # rad/s, std of the turn-on bias
     accel_bias_init: float = 2.0e-2  # m/s²
 

@@ -28,7 +28,7 @@ sensors:
   gps: {rate_hz: 10.0, position_std: 0.3, yaw_std: 0.02, latency: 0.1}
 loops: {physics_hz: 1000.0, inner_hz: 250.0, outer_hz: 100.0}
 setpoint_link:
-  delay: 0.10
+  delay: 0.115
   rate_hz: 20.0
   note: set-point transport delay modelled in-process (s), see antx.yaml
 px4:
@@ -42,10 +42,10 @@ px4:
   MC_PITCHRATE_P: 0.15
   MC_PITCHRATE_I: 0.2
   MC_PITCHRATE_D: 0.003
-  MPC_XY_P: 0.95
-  MPC_XY_VEL_P_ACC: 1.8
-  MPC_XY_VEL_I_ACC: 0.4
-  MPC_XY_VEL_D_ACC: 0.2
+  MPC_XY_P: 0.97
+  MPC_XY_VEL_P_ACC: 5.0
+  MPC_XY_VEL_I_ACC: 0.1
+  MPC_XY_VEL_D_ACC: 1.73
   EKF2_EV_CTRL: 11
   EKF2_HGT_REF: 3
   EKF2_EVP_NOISE: 0.01

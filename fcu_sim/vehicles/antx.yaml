@@ -34,7 +34,7 @@ setpoint_link:
   # for that path's latency plus the part of the identified 0.25 s delay of eq. (9.12) that
   # the arena's MAVLink/ROS/Wi-Fi chain adds; over a real MAVLink link set it to 0 and the
   # link's own latency takes over.
-  delay: 0.15
+  delay: 0.11
   rate_hz: 20.0
   note: set-point transport delay modelled in-process (s)
 px4:
@@ -42,16 +42,18 @@ px4:
   MPC_THR_HOVER: 0.40
   MC_ROLL_P: 6.5
   MC_PITCH_P: 6.5
-  MC_ROLLRATE_P: 0.15
-  MC_ROLLRATE_I: 0.2
-  MC_ROLLRATE_D: 0.003
-  MC_PITCHRATE_P: 0.15
-  MC_PITCHRATE_I: 0.2
-  MC_PITCHRATE_D: 0.003
-  MPC_XY_P: 0.95
-  MPC_XY_VEL_P_ACC: 1.8
-  MPC_XY_VEL_I_ACC: 0.4
-  MPC_XY_VEL_D_ACC: 0.2
+  # rate loops: a unit torque command gives 720 rad/s² here (0.265 N m / Jxx), so P = 0.08
+  # puts the rate crossover near 58 rad/s, below the 15 ms motor lag's corner
+  MC_ROLLRATE_P: 0.08
+  MC_ROLLRATE_I: 0.1
+  MC_ROLLRATE_D: 0.001
+  MC_PITCHRATE_P: 0.08
+  MC_PITCHRATE_I: 0.1
+  MC_PITCHRATE_D: 0.001
+  MPC_XY_P: 0.90
+  MPC_XY_VEL_P_ACC: 4.13
+  MPC_XY_VEL_I_ACC: 1.0
+  MPC_XY_VEL_D_ACC: 1.2
   EKF2_EV_CTRL: 11      # horizontal + vertical position + yaw from the mocap
   EKF2_HGT_REF: 3
   EKF2_EVP_NOISE: 0.01
@@ -70,8 +72,8 @@ profiles:
     physics: {mass: 0.250}
     px4:
       MPC_THR_HOVER: 0.37
-      MC_ROLL_P: 9.0
-      MC_PITCH_P: 5.5
+      MC_ROLL_P: 9.6
+      MC_PITCH_P: 5.8
     targets:
       roll_bandwidth: 9.0
       pitch_bandwidth: 5.5
