@@ -34,7 +34,7 @@ class Autopilot:
         self.inner_hz = inner_hz
         self.outer_hz = outer_hz
         self.estimator = Estimator(params)
-        self.commander = Commander(params)
+        self.commander = Commander(params, outer_hz)
         self.position_control = PositionControl(params)
         self.attitude_control = AttitudeControl(params)
         self.rate_control = RateControl(params, inner_hz)

@@ -18,6 +18,7 @@ import numpy as np
 
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.params import ParamStore
+from fcu_sim.physics.rotation import euler_to_quat
 
 
 class NavState(enum.IntEnum):
@@ -93,9 +94,12 @@ class Commander:
     """PX4-like commander. ``t`` is sim time in seconds, passed into every call."""
 
     OFFBOARD_ALIVE_S = 0.5  # the stream must have a set-point this recent to enter OFFBOARD
+    Z_BRAKE_ACC = 0.7  # m/s²: vertical braking of the auto set-point (smooth take-off)
 
-    def __init__(self, params: ParamStore, home: np.ndarray | None = None):
+    def __init__(self, params: ParamStore, outer_hz: float = 100.0,
+                 home: np.ndarray | None = None):
         self.params = params
+        self.outer_hz = outer_hz  # the rate at which the autopilot calls update()
         self.armed = False
         self.user_mode = NavState.AUTO_LOITER
         self.nav_state = NavState.AUTO_LOITER
@@ -320,14 +324,12 @@ class Commander:
             sp.yaw = self._target_yaw
             return sp
         if mode == NavState.DESCEND:
-            from fcu_sim.physics.rotation import euler_to_quat
-
             return AttitudeSetpoint(euler_to_quat(0.0, 0.0, self._target_yaw),
                                     0.9 * self.params["MPC_THR_HOVER"])
         if mode in (NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.POSCTL,
                     NavState.AUTO_RTL):
             sp = self._auto_track(t)
-            if mode == NavState.AUTO_TAKEOFF and abs(est.position[2] - self._target[2]) < 0.1:
+            if mode == NavState.AUTO_TAKEOFF and abs(est.position[2] - self._target[2]) < 0.05:
                 self.nav_state = self.user_mode = NavState.AUTO_LOITER
                 self.say("Takeoff complete, holding", 6)
             if mode == NavState.AUTO_RTL and np.linalg.norm(est.position[:2]
@@ -337,23 +339,24 @@ class Commander:
         return TrajectorySetpoint.hold(self._target, self._target_yaw)
 
     def _auto_track(self, t: float) -> TrajectorySetpoint:
-        """Move the position set-point towards the target at cruise / take-off speed."""
-        dt = 0.01
+        """Move the position set-point towards the target with a trapezoidal speed profile
+        (cruise / take-off speed, braking at ``MPC_ACC_HOR``), as PX4's auto modes do."""
+        dt = 1.0 / self.outer_hz
         if self._auto_sp_pos is None:
             self._auto_sp_pos = self._target.copy()
         delta = self._target - self._auto_sp_pos
-        speed_xy = self.params["MPC_XY_CRUISE"]
-        speed_z = self.params["MPC_TKO_SPEED"] if delta[2] < 0 else self.params["MPC_Z_VEL_MAX_DN"]
+        acc = self.params["MPC_ACC_HOR"]
         step = np.zeros(3)
         dxy = float(np.linalg.norm(delta[:2]))
         if dxy > 1e-9:
-            step[:2] = delta[:2] / dxy * min(dxy, speed_xy * dt)
-        step[2] = math.copysign(min(abs(delta[2]), speed_z * dt), delta[2])
+            speed = min(self.params["MPC_XY_CRUISE"], math.sqrt(2.0 * acc * dxy))
+            step[:2] = delta[:2] / dxy * min(dxy, speed * dt)
+        vz_max = self.params["MPC_TKO_SPEED"] if delta[2] < 0 else self.params["MPC_Z_VEL_MAX_DN"]
+        vz = min(vz_max, math.sqrt(2.0 * self.Z_BRAKE_ACC * abs(delta[2])))
+        step[2] = math.copysign(min(abs(delta[2]), vz * dt), delta[2])
         self._auto_sp_pos = self._auto_sp_pos + step
         sp = TrajectorySetpoint.hold(self._auto_sp_pos, self._target_yaw)
-        moving = np.linalg.norm(self._target - self._auto_sp_pos) > 1e-6
-        if moving:
-            sp.velocity = step / dt
+        sp.velocity = step / dt
         return sp
 
     def _wants_takeoff(self, est: Estimate, sp) -> bool:
@@ -386,7 +389,8 @@ class Commander:
         low_thrust = self._last_thrust < thr_min + 0.3 * (hover - thr_min)
         still = abs(est.velocity[2]) < 0.25 and np.linalg.norm(est.velocity[:2]) < 0.5
         descending_mode = self.nav_state in (NavState.AUTO_LAND, NavState.DESCEND)
-        if (low_thrust or (descending_mode and height < 0.2)) and still:
+        # ground contact: low thrust, or no vertical motion although a descent is commanded
+        if (low_thrust or descending_mode) and still:
             if self._low_thrust_since == -math.inf:
                 self._low_thrust_since = t
             if t - self._low_thrust_since > 1.0:

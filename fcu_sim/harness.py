@@ -28,7 +28,7 @@ from fcu_sim.autopilot import Autopilot
 from fcu_sim.commander import AttitudeSetpoint, LandedState, NavState
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.physics.quadrotor import Quadrotor, rk4_steps
-from fcu_sim.physics.rotation import quat_to_euler
+from fcu_sim.physics.rotation import quat_to_dcm, quat_to_euler
 from fcu_sim.physics.sensors import Imu, ImuParams, PositionSensor
 from fcu_sim.vehicle import Vehicle, load_vehicle
 
@@ -95,6 +95,7 @@ class Simulation:
         self._vis_period = max(1, round(rates.physics_hz / vis_p.rate_hz))
         self._gps_period = max(1, round(rates.physics_hz / gps_p.rate_hz))
         self._omega_ref = np.zeros(4)
+        self._v_prev_imu = self.body.velocity.copy()
         self.rejected_setpoints = 0
 
     @classmethod
@@ -184,9 +185,19 @@ class Simulation:
         if tick % self._outer_period == 0:
             ap.outer_update(t)
         if tick % self._inner_period == 0:
-            gyro, accel = self.imu.sample(self.body.rates.copy(), self.body.specific_force_frd())
+            gyro, accel = self.imu.sample(self.body.rates.copy(), self._delta_velocity_force())
             motors = ap.inner_update(t, gyro, accel)
             self._omega_ref = motors * self.vehicle.body.omega_max
+
+    def _delta_velocity_force(self) -> np.ndarray:
+        """Specific force as an IMU integrates it: Δv/Δt − g over the sample interval, in
+        FRD (so a touchdown's deceleration is felt, as with PX4's delta-velocity samples)."""
+        v = self.body.velocity.copy()
+        dt = self._inner_period * self.dt
+        a_ned = (v - self._v_prev_imu) / dt
+        self._v_prev_imu = v
+        a_ned[2] -= self.vehicle.body.gravity
+        return quat_to_dcm(self.body.quaternion).T @ a_ned
 
     # ---- scripting API --------------------------------------------------------------
     @property

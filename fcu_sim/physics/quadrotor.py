@@ -27,8 +27,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from fcu_sim.physics.rotation import quat_to_dcm
-
 N_STATE = 17
 # Indices into the parameter vector of the kernel (kept flat for numba).
 _P_MASS, _P_G, _P_KF, _P_KM, _P_TAU_UP, _P_TAU_DN, _P_OMEGA_MAX, _P_CD, _P_KRD, _P_RIG = range(10)
@@ -284,16 +282,6 @@ class Quadrotor:
         self.x, self.on_ground = rk4_step(
             self.x, omega_ref, self.params.kernel_params, self.f_ext, self.tau_ext, self.wind, dt
         )
-
-    def specific_force_frd(self) -> np.ndarray:
-        """What an ideal accelerometer reads: (a - g) in body FRD [m/s²]."""
-        out = np.empty(N_STATE)
-        omega_ref = self.x[13:17].copy()  # the motor-lag part of the derivative is unused
-        prm = self.params.kernel_params
-        _derivative(self.x, omega_ref, prm, self.f_ext, self.tau_ext, self.wind, out)
-        a_ned = np.zeros(3) if self.on_ground else out[3:6].copy()
-        a_ned[2] -= self.params.gravity
-        return quat_to_dcm(self.x[6:10]).T @ a_ned
 
     # convenient views
     @property
