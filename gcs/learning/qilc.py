@@ -28,6 +28,7 @@ import scipy.linalg as sla
 __all__ = ["QILCWeights", "AccelBounds", "QILCUpdater", "second_difference", "QPResult"]
 
 Solver = Literal["active_set", "cvxpy", "osqp"]
+DEBUG_IPM = False
 
 
 def second_difference(N: int, t_ilc: float = 1.0) -> np.ndarray:
@@ -126,6 +127,9 @@ class QILCUpdater:
         self._W = None  # M^-1 G^T
         self._S = None  # G M^-1 G^T
         self._cvx = None
+        # last optimal active set: a warm start only (the KKT check makes the result
+        # independent of it, the optimum being unique since M > 0)
+        self._warm: tuple[np.ndarray, np.ndarray] | None = None
 
     # ---------------------------------------------------------------- unconstrained
     def rhs(self, U_j: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -161,6 +165,8 @@ class QILCUpdater:
             return QPResult(U0, False, "closed_form", 0, v0)
         if self.solver == "active_set":
             res = self._active_set(U0)
+            if res is None:
+                res = self._ipm(U0, self.rhs(U_j, target))
             if res is not None:
                 return res
         return self._cvxpy(U_j, target, "OSQP" if self.solver == "osqp" else "CLARABEL")
@@ -170,7 +176,7 @@ class QILCUpdater:
             self._W = sla.cho_solve(self._chol, self.G.T)
             self._S = self.G @ self._W
 
-    def _active_set(self, U0: np.ndarray, max_iter: int = 100) -> QPResult | None:
+    def _active_set(self, U0: np.ndarray, max_iter: int = 15) -> QPResult | None:
         """Primal-dual active set (semismooth Newton) on the dual of the box-constrained QP.
 
         Stationarity ``M U - q + G^T lam = 0`` gives ``U = U0 - W lam`` and
@@ -181,10 +187,14 @@ class QILCUpdater:
         g0 = self.G @ U0
         n = g0.shape[0]
         c = 1.0 / np.mean(np.diag(S))
-        up = g0 > self.hi
-        dn = g0 < self.lo
+        if self._warm is not None:
+            up, dn = self._warm
+        else:
+            up = g0 > self.hi
+            dn = g0 < self.lo
         lam = np.zeros(n)
         n_iter = 0
+        changes: list[int] = []
         for n_iter in range(1, max_iter + 1):  # noqa: B007 (count reported)
             A = up | dn
             b = np.where(up, self.hi, self.lo)
@@ -195,8 +205,11 @@ class QILCUpdater:
             g = g0 - S[:, A] @ lam[A]
             new_up = lam + c * (g - self.hi) > 0
             new_dn = lam + c * (g - self.lo) < 0
-            if np.array_equal(new_up, up) and np.array_equal(new_dn, dn):
+            changes.append(int(np.sum(new_up != up) + np.sum(new_dn != dn)))
+            if changes[-1] == 0:
                 break
+            if len(changes) >= 3 and changes[-1] >= changes[-3]:
+                return None  # not contracting (PDAS may cycle off M-matrix problems)
             up, dn = new_up, new_dn
         else:
             return None
@@ -206,7 +219,103 @@ class QILCUpdater:
         dual_ok = np.all(lam[up] >= -1e-12) and np.all(lam[dn] <= 1e-12)
         if viol > self.tol or not dual_ok:
             return None
+        self._warm = (up, dn)
         return QPResult(U, True, "active_set", n_iter, viol)
+
+    def _GtWG(self, w: np.ndarray) -> np.ndarray:
+        """``G^T diag(w) G`` for the banded stencil of G (pentadiagonal, O(N))."""
+        n = w.shape[0]
+        c = self.G[0, :3]  # [1, -2, 1] / (|bound| t^2)
+        H = np.zeros((self.N, self.N))
+        k = np.arange(n)
+        for a in range(3):
+            for b in range(3):
+                H[k + a, k + b] += c[a] * c[b] * w
+        return H
+
+    def _ipm(self, U0: np.ndarray, q: np.ndarray, max_iter: int = 60) -> QPResult | None:
+        """Mehrotra predictor-corrector interior point for ``lo <= G U <= hi``, then a polish.
+
+        Newton step on ``(M + G^T (W1 + W2) G) dU = ...`` (dense Cholesky, banded update),
+        slacks ``s1 = hi - G U``, ``s2 = G U - lo`` with multipliers z1, z2.  The polish solves
+        the equality-constrained QP on the identified active set (Schur complement); it is
+        kept if it satisfies the KKT conditions, otherwise the interior solution is returned.
+        """
+        M, G = self.M, self.G
+        n = G.shape[0]
+        U = U0.copy()
+        g = G @ U
+        s1 = np.maximum(self.hi - g, 1.0)
+        s2 = np.maximum(g - self.lo, 1.0)
+        z1 = np.ones(n)
+        z2 = np.ones(n)
+        qn = 1.0 + np.max(np.abs(q))
+        it = 0
+        for it in range(1, max_iter + 1):  # noqa: B007 (count reported)
+            g = G @ U
+            r_d = M @ U - q + G.T @ (z1 - z2)
+            r_p1 = g + s1 - self.hi
+            r_p2 = -g + s2 + self.lo
+            mu = (s1 @ z1 + s2 @ z2) / (2 * n)
+            if DEBUG_IPM:
+                print(it, np.max(np.abs(r_d)), np.max(np.abs(r_p1)), mu)
+            if (np.max(np.abs(r_d)) <= 1e-9 * qn and max(np.max(np.abs(r_p1)),
+                                                         np.max(np.abs(r_p2))) <= 1e-10
+                    and mu <= 1e-10):
+                break
+            W1, W2 = z1 / s1, z2 / s2
+            try:
+                chol = sla.cho_factor(M + self._GtWG(W1 + W2), check_finite=False)
+            except np.linalg.LinAlgError:  # barrier weights ~1e16: as far as IPM goes
+                break
+
+            def step(rc1, rc2, W1=W1, W2=W2, chol=chol, r_d=r_d, r_p1=r_p1, r_p2=r_p2,
+                     s1=s1, s2=s2, z1=z1, z2=z2):
+                t = W1 * r_p1 - rc1 / s1 - W2 * r_p2 + rc2 / s2
+                dU = sla.cho_solve(chol, -r_d - G.T @ t, check_finite=False)
+                Gd = G @ dU
+                ds1 = -r_p1 - Gd
+                ds2 = -r_p2 + Gd
+                dz1 = -(rc1 + z1 * ds1) / s1
+                dz2 = -(rc2 + z2 * ds2) / s2
+                return dU, ds1, ds2, dz1, dz2
+
+            def max_step(x, dx):
+                neg = dx < 0
+                return min(1.0, float(np.min(-x[neg] / dx[neg]))) if neg.any() else 1.0
+
+            aff = step(s1 * z1, s2 * z2)  # predictor (sigma = 0)
+            a_aff = min(max_step(s1, aff[1]), max_step(s2, aff[2]), max_step(z1, aff[3]),
+                        max_step(z2, aff[4]))
+            mu_aff = ((s1 + a_aff * aff[1]) @ (z1 + a_aff * aff[3])
+                      + (s2 + a_aff * aff[2]) @ (z2 + a_aff * aff[4])) / (2 * n)
+            sigma = (mu_aff / mu) ** 3
+            dU, ds1, ds2, dz1, dz2 = step(s1 * z1 + aff[1] * aff[3] - sigma * mu,
+                                          s2 * z2 + aff[2] * aff[4] - sigma * mu)
+            a = 0.995 * min(max_step(s1, ds1), max_step(s2, ds2), max_step(z1, dz1),
+                            max_step(z2, dz2))
+            U, s1, s2 = U + a * dU, s1 + a * ds1, s2 + a * ds2
+            z1, z2 = z1 + a * dz1, z2 + a * dz2
+        else:
+            return None
+        # polish on the active set identified by the multipliers
+        self._precompute()
+        up, dn = z1 > s1, z2 > s2
+        A = up | dn
+        b = np.where(up, self.hi, self.lo)
+        g0 = G @ U0
+        lam = np.zeros(n)
+        try:
+            lam[A] = sla.solve(self._S[np.ix_(A, A)], g0[A] - b[A], assume_a="pos")
+            Up = U0 - self._W[:, A] @ lam[A]
+            ok = (self.violation(Up) <= self.tol and np.all(lam[up] >= -1e-12)
+                  and np.all(lam[dn] <= 1e-12))
+        except (np.linalg.LinAlgError, ValueError):
+            ok = False
+        if ok:
+            self._warm = (up, dn)
+            return QPResult(Up, True, "ipm+polish", it, self.violation(Up))
+        return QPResult(U, True, "ipm", it, self.violation(U))
 
     def _build_cvxpy(self):
         import cvxpy as cp

@@ -80,3 +80,19 @@ def test_inactive_bounds_return_the_closed_form():
     res = upd.solve(U_j, target)
     assert (res.active, res.solver) == (False, "closed_form")
     assert_allclose(res.U, upd.unconstrained(U_j, target))
+
+
+def test_interior_point_on_a_heavily_constrained_problem():
+    F, U_j, target = _problem()
+    free = QILCUpdater(F, 0.05).unconstrained(U_j, target)
+    acc = second_difference(len(U_j), 0.05) @ free
+    bounds = AccelBounds(low=0.05 * acc.min(), high=0.05 * acc.max())  # most rows active
+    upd = QILCUpdater(F, 0.05, bounds=bounds)
+    U0 = upd.unconstrained(U_j, target)
+    ipm = upd._ipm(U0, upd.rhs(U_j, target))
+    ref = QILCUpdater(F, 0.05, bounds=bounds, solver="cvxpy").solve(U_j, target)
+    assert ipm.max_violation <= 1e-6
+    assert upd.cost(ipm.U, U_j, target) <= upd.cost(ref.U, U_j, target) * (1 + 1e-7)
+    # the public path (active set, falling back to the interior point) gives the same optimum
+    res = upd.solve(U_j, target)
+    assert_allclose(res.U, ipm.U, atol=1e-6 * np.max(np.abs(ipm.U)))

@@ -1,0 +1,117 @@
+"""Time one S-ILC update (N = 400, 800, 1600; one and two axes; free and constrained) and the
+whole Table 9.2 Monte Carlo.
+
+Model: eq. (9.12) with its 0.25 s delay at t_ILC = 0.05 s; Y_d the eight-shape eq. (9.13)
+(x, y), first update from U_0 = Y_d with a disturbance; acceleration bounds +-3 m/s^2, which
+are active at every N (checked and printed).  Times are medians of ``--repeats`` calls of
+``SmootherILC.update`` after construction (construction, i.e. factorisations and the
+Schur complement of the active-set method, is reported separately as ``setup_s``).
+``update_s`` is a cold update (no remembered active set), ``warm_update_s`` one that starts
+from the previous update's active set (what consecutive ILC iterations do).
+
+    python benchmarks/ilc_speed.py             # everything, JSON at the end
+    python benchmarks/ilc_speed.py --skip-mc   # updates only
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import control  # noqa: E402
+import numpy as np  # noqa: E402
+
+from gcs.learning import AccelBounds, SmootherILC, lift_continuous  # noqa: E402
+
+G912 = control.tf([0.08, 1.94], [1, 1.752, 2.01])
+
+
+def _case(N: int, n_axes: int):
+    model = lift_continuous(G912, 0.05, N, delay=0.25, n_axes=n_axes)
+    t = model.output_times()
+    Yd = np.column_stack([0.5 * np.sin(np.pi * t), np.cos(0.5 * np.pi * t)])[:, :n_axes]
+    D = 0.05 * np.column_stack([np.sin(0.7 * t), np.cos(0.3 * t)])[:, :n_axes]
+    U = Yd.copy()
+    rng = np.random.default_rng(0)
+    Y = model.apply(U) + D + 0.002 * rng.standard_normal(Yd.shape)
+    if n_axes == 1:
+        Yd, U, Y = Yd[:, 0], U[:, 0], Y[:, 0]
+    return model, U, Y, Yd
+
+
+def time_update(N: int, n_axes: int, bounds, solver: str, repeats: int) -> dict:
+    model, U, Y, Yd = _case(N, n_axes)
+    t0 = time.perf_counter()
+    ilc = SmootherILC(model, bounds=bounds, solver=solver)
+    step = ilc.update(U, Y, Yd)  # first call: builds cvxpy problem / Schur complement
+    setup = time.perf_counter() - t0
+    cold, warm = [], []
+    for _ in range(repeats):
+        for ax in ilc.qilc.axes:
+            ax._warm = None  # cold: no active set remembered from a previous update
+        t0 = time.perf_counter()
+        step = ilc.update(U, Y, Yd)
+        cold.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        step = ilc.update(U, Y, Yd)  # warm: previous active set as the start
+        warm.append(time.perf_counter() - t0)
+    viol = max(ax.violation(np.atleast_2d(step.U_next.T)[a]) for a, ax in
+               enumerate(ilc.qilc.axes))
+    return {"N": N, "axes": n_axes, "mode": "unconstrained" if bounds is None else solver,
+            "active": step.constrained, "solvers": list(step.solvers),
+            "n_active": int(sum(np.sum(np.abs(np.diff(np.atleast_2d(step.U_next.T)[a], 2))
+                                       >= 0.999 * 3.0 * 0.05**2) for a in range(n_axes))),
+            "update_s": float(np.median(cold)), "warm_update_s": float(np.median(warm)),
+            "setup_s": setup, "max_violation": viol}
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[400, 800, 1600])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--cvxpy-max-n", type=int, default=800,
+                    help="largest N for the (slow) cvxpy solvers")
+    ap.add_argument("--skip-mc", action="store_true", help="skip the Table 9.2 Monte Carlo")
+    args = ap.parse_args(argv)
+    bounds = AccelBounds(-3.0, 3.0)
+    rows = []
+    print(f"{'N':>5} {'axes':>4} {'mode':>14} {'active':>6} {'#bound':>6} {'update [s]':>11} "
+          f"{'warm [s]':>9} {'setup [s]':>10} {'viol':>8}  solvers")
+    for N in args.sizes:
+        for n_axes in (1, 2):
+            modes = [(None, "active_set"), (bounds, "active_set")]
+            if N <= args.cvxpy_max_n:
+                modes += [(bounds, "cvxpy")]
+            if N <= args.cvxpy_max_n // 2:
+                modes += [(bounds, "osqp")]
+            for b, solver in modes:
+                r = time_update(N, n_axes, b, solver, 1 if solver != "active_set" else
+                                args.repeats)
+                rows.append(r)
+                print(f"{N:>5} {n_axes:>4} {r['mode']:>14} {r['active']!s:>6} {r['n_active']:>6} "
+                      f"{r['update_s']:11.4f} {r['warm_update_s']:9.4f} {r['setup_s']:10.3f} "
+                      f"{r['max_violation']:8.1e}  "
+                      f"{','.join(r['solvers'])}", flush=True)
+    out = {"updates": rows, "cpu_count": os.cpu_count()}
+    if not args.skip_mc:
+        from studies.table_9_2 import StudyConfig, run_study
+
+        t0 = time.perf_counter()
+        s = run_study(StudyConfig(), 5, plants=100, repeats=10, seed=0, workers=None)
+        wall = time.perf_counter() - t0
+        out["table_9_2"] = {"wall_s": wall, "workers": os.cpu_count(),
+                            "S-ILC": s["S-ILC"], "K-ILC": s["K-ILC"]}
+        print(f"\nTable 9.2 Monte Carlo (100 plants x 10 repeats x 31 trials x 2 algorithms, "
+              f"{os.cpu_count()} workers): {wall:.1f} s wall")
+    print(json.dumps(out, indent=1))
+    return out
+
+
+if __name__ == "__main__":
+    main()
