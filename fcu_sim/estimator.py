@@ -6,10 +6,11 @@ Two parts, as a small EKF2 stand-in:
   specific force (minus the kinematic acceleration estimated by the position filter, so
   that manoeuvres do not bias the tilt) and towards a heading source (vision yaw when
   ``EKF2_EV_CTRL`` bit 8 is set, else a magnetometer-like true heading with noise);
-* **position / velocity / accelerometer bias** -- a linear Kalman filter (filterpy) with the
-  rotated specific force as input and position fixes from vision (``EKF2_EV_CTRL`` bits 1
-  and 2, noise ``EKF2_EVP_NOISE``) or, with no vision configured, from the GPS-like sensor
-  (``EKF2_GPS_CTRL``, ``EKF2_GPS_P_NOISE``).
+* **position / velocity / accelerometer bias** -- a linear Kalman filter (:mod:`.kalman`,
+  equal to filterpy's on the same model) with the rotated specific force as input and
+  position fixes from vision (``EKF2_EV_CTRL`` bits 1 and 2, noise ``EKF2_EVP_NOISE``) or,
+  with no vision configured, from the GPS-like sensor (``EKF2_GPS_CTRL``,
+  ``EKF2_GPS_P_NOISE``).
 
 Validity flags follow EKF2's: the local position is valid while an aiding source has been
 fused within ``EKF2_NOAID_TOUT``; after that the filter keeps predicting (dead reckoning)
@@ -22,10 +23,19 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
+from numba import njit
 
+from fcu_sim import kalman
 from fcu_sim.params import ParamStore
-from fcu_sim.physics.rotation import quat_multiply, quat_to_dcm, quat_to_euler, wrap_pi
+from fcu_sim.physics.rotation import (
+    cross3,
+    integrate_quat,
+    norm3,
+    quat_multiply,
+    quat_to_dcm,
+    quat_to_euler,
+    wrap_pi,
+)
 from fcu_sim.physics.sensors import PositionSample
 
 G = 9.81
@@ -58,10 +68,9 @@ class Estimator:
         self.q = np.array([1.0, 0.0, 0.0, 0.0]) if q0 is None else np.array(q0, dtype=float)
         self.gyro_bias = np.zeros(3)
         self.rates = np.zeros(3)
-        self.kf = KalmanFilter(dim_x=9, dim_z=3, dim_u=3)
-        self.kf.x = np.zeros((9, 1))
-        self.kf.P = np.diag([1.0] * 3 + [0.25] * 3 + [0.01] * 3)
-        self.kf.H = np.hstack([np.eye(3), np.zeros((3, 6))])
+        self.x = np.zeros((3, 3))  # per NED axis: position, velocity, accelerometer bias
+        self.P = np.zeros((3, 3, 3))
+        self.P[:] = np.diag([1.0, 0.25, 0.01])
         self._dt = -1.0
         self.acc_ned = np.zeros(3)  # kinematic acceleration estimate (NED)
         self._acc_sum = np.zeros(3)
@@ -72,20 +81,9 @@ class Estimator:
     # ---- attitude -------------------------------------------------------------------
     def predict_attitude(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
         """Integrate the gyro and correct the tilt with the specific force."""
-        omega = gyro - self.gyro_bias
-        R = quat_to_dcm(self.q)
-        # expected specific force in body: R^T (a - g)
-        f_expected = R.T @ (self.acc_ned - np.array([0.0, 0.0, G]))
-        n_m = float(np.linalg.norm(accel))
-        n_e = float(np.linalg.norm(f_expected))
-        if n_m > 1e-3 and n_e > 1e-3:
-            # rotate the estimate so that expected -> measured (both body frame)
-            err = np.cross(accel / n_m, f_expected / n_e)
-            omega = omega + self.K_TILT * err  # complementary PI: P pulls the tilt,
-            self.gyro_bias = self.gyro_bias - self.K_BIAS * err * dt  # I learns gyro bias
-        self.rates = omega
-        self.q = _integrate_quat(self.q, omega, dt)
-        self._acc_sum += R @ accel
+        self.q, self.gyro_bias, self.rates, f_ned = complementary_step(
+            self.q, self.gyro_bias, gyro, accel, self.acc_ned, dt, self.K_TILT, self.K_BIAS)
+        self._acc_sum += f_ned
         self._acc_n += 1
 
     def fuse_yaw(self, yaw_meas: float, dt_since: float = 0.02) -> None:
@@ -109,9 +107,8 @@ class Estimator:
         if dt != self._dt:
             self._set_dt(dt)
         a = f_ned + np.array([0.0, 0.0, G])
-        kf = self.kf
-        kf.predict(u=a.reshape(3, 1))
-        self.acc_ned = a - kf.x[6:9, 0]
+        kalman.predict(self.x, self.P, self._F, self._B, self._Q, a)
+        self.acc_ned = a - self.x[:, 2]
         timeout = self.params["EKF2_NOAID_TOUT"] * 1e-6
         aided = (t - self.status.time_last_aiding) <= timeout
         st = self.status
@@ -122,16 +119,8 @@ class Estimator:
 
     def _set_dt(self, dt: float) -> None:
         self._dt = dt
-        I3 = np.eye(3)
-        Z3 = np.zeros((3, 3))
-        F = np.block([[I3, dt * I3, -0.5 * dt * dt * I3], [Z3, I3, -dt * I3], [Z3, Z3, I3]])
-        B = np.vstack([0.5 * dt * dt * I3, dt * I3, Z3])
-        sa = self.params["EKF2_ACC_NOISE"]
-        q_v = sa * sa * dt
-        q_b = (1e-3) ** 2 * dt
-        self.kf.F = F
-        self.kf.B = B
-        self.kf.Q = np.diag([0.25 * q_v * dt * dt] * 3 + [q_v] * 3 + [q_b] * 3)
+        self._F, self._B = kalman.transition(dt)
+        self._Q = kalman.process_noise(dt, self.params["EKF2_ACC_NOISE"], 1e-3)
 
     def fuse_position(self, sample: PositionSample, source: str) -> bool:
         """Fuse a position fix from ``source`` ('vision' or 'gps'); return True if used."""
@@ -151,11 +140,8 @@ class Estimator:
         z = np.asarray(sample.position, dtype=float)
         if not mask.any() or not np.all(np.isfinite(z[mask])):
             return False
-        idx = np.flatnonzero(mask)
-        H = np.zeros((idx.size, 9))
-        H[np.arange(idx.size), idx] = 1.0
-        R = np.eye(idx.size) * std * std
-        self.kf.update(z[idx].reshape(-1, 1), R=R, H=H)
+        for axis in np.flatnonzero(mask):
+            kalman.update_position(self.x, self.P, axis, float(z[axis]), std * std)
         st = self.status
         st.time_last_aiding = self._t
         st.vision_fused = source == "vision"
@@ -165,11 +151,11 @@ class Estimator:
     # ---- outputs --------------------------------------------------------------------
     @property
     def position(self) -> np.ndarray:
-        return self.kf.x[0:3, 0].copy()
+        return self.x[:, 0].copy()
 
     @property
     def velocity(self) -> np.ndarray:
-        return self.kf.x[3:6, 0].copy()
+        return self.x[:, 1].copy()
 
     @property
     def yaw(self) -> float:
@@ -179,11 +165,19 @@ class Estimator:
         self.fuse_yaw(yaw)
 
 
-def _integrate_quat(q: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
-    angle = float(np.linalg.norm(omega)) * dt
-    if angle < 1e-12:
-        return q
-    axis = omega / np.linalg.norm(omega)
-    dq = np.array([math.cos(angle / 2), *(axis * math.sin(angle / 2))])
-    qn = quat_multiply(q, dq)
-    return qn / np.linalg.norm(qn)
+@njit(cache=True)
+def complementary_step(q, gyro_bias, gyro, accel, acc_ned, dt, k_tilt, k_bias):
+    """One attitude step: rotate the estimate so that the expected specific force
+    ``Rᵀ(a − g)`` moves towards the measured one (P gain ``k_tilt``), learn the gyro bias
+    (I gain ``k_bias``), integrate. Returns ``(q, gyro_bias, rates, R f_meas)``."""
+    omega = gyro - gyro_bias
+    R = quat_to_dcm(q)
+    f_expected = R.T @ (acc_ned - np.array([0.0, 0.0, G]))
+    n_m = norm3(accel)
+    n_e = norm3(f_expected)
+    bias = gyro_bias
+    if n_m > 1e-3 and n_e > 1e-3:
+        err = cross3(accel / n_m, f_expected / n_e)
+        omega = omega + k_tilt * err
+        bias = gyro_bias - k_bias * err * dt
+    return integrate_quat(q, omega, dt), bias, omega, R @ accel

@@ -85,7 +85,7 @@ class Simulation:
                                    vehicle.body.rotor_spin, vehicle.body.k_m, rates.inner_hz,
                                    rates.outer_hz, fixed_thrust=fixed)
         self.autopilot.estimator.q = self.body.quaternion.copy()
-        self.autopilot.estimator.kf.x[0:3, 0] = self.body.position
+        self.autopilot.estimator.x[:, 0] = self.body.position
         self.setpoint_delay = vehicle.setpoint_link.delay if setpoint_delay is None \
             else setpoint_delay
         self._link: deque[tuple[int, TrajectorySetpoint | AttitudeSetpoint]] = deque()

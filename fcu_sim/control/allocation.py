@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from fcu_sim.params import ParamStore
 
@@ -44,47 +45,8 @@ class QuadXAllocator:
 
     def allocate(self, torque: np.ndarray, thrust: float) -> np.ndarray:
         """Normalised motor thrusts (0..1) for normalised torques and collective thrust."""
-        mix = self.mix
-        rp = mix[:, 0:2] @ torque[0:2]
-        yaw = mix[:, 2] * torque[2]
-        coll = mix[:, 3] * thrust
-        self.saturation_positive[:] = False
-        self.saturation_negative[:] = False
-        u = coll + rp + yaw
-        if u.max() > 1.0 or u.min() < 0.0:
-            # 1) give up yaw as far as needed
-            k = 1.0
-            base = coll + rp
-            for i in range(4):
-                if yaw[i] > 0 and base[i] + yaw[i] > 1.0:
-                    k = min(k, max(0.0, (1.0 - base[i]) / yaw[i]))
-                elif yaw[i] < 0 and base[i] + yaw[i] < 0.0:
-                    k = min(k, max(0.0, -base[i] / yaw[i]))
-            if k < 1.0:
-                sign = torque[2] > 0
-                self.saturation_positive[2] = sign
-                self.saturation_negative[2] = not sign
-            u = base + k * yaw
-            # 2) shift the collective
-            if u.max() > 1.0 and u.min() - (u.max() - 1.0) >= 0.0:
-                u = u - (u.max() - 1.0)
-            elif u.min() < 0.0 and u.max() - u.min() <= 1.0:
-                u = u - u.min()
-            # 3) scale roll and pitch about the collective
-            if u.max() > 1.0 + 1e-9 or u.min() < -1e-9:
-                center = float(np.clip(thrust, 0.0, 1.0))
-                dev = u - center
-                scale = 1.0
-                for i in range(4):
-                    if dev[i] > 0:
-                        scale = min(scale, (1.0 - center) / dev[i])
-                    elif dev[i] < 0:
-                        scale = min(scale, center / -dev[i])
-                u = center + dev * max(scale, 0.0)
-                for a in (0, 1):
-                    self.saturation_positive[a] = torque[a] > 0
-                    self.saturation_negative[a] = torque[a] < 0
-        return np.clip(u, 0.0, 1.0)
+        return allocate_with_priorities(self.mix, torque, thrust, self.saturation_positive,
+                                        self.saturation_negative)
 
     def motor_outputs(self, thrusts: np.ndarray) -> np.ndarray:
         """Motor commands from normalised thrusts through the inverse of ``THR_MDL_FAC``'s
@@ -94,3 +56,47 @@ class QuadXAllocator:
             return thrusts
         b = 1.0 - f
         return (-b + np.sqrt(b * b + 4.0 * f * thrusts)) / (2.0 * f)
+
+
+@njit(cache=True)
+def allocate_with_priorities(mix, torque, thrust, sat_pos, sat_neg):
+    """Mix, then desaturate: yaw first, then the collective, then roll/pitch scaled."""
+    rp = mix[:, 0] * torque[0] + mix[:, 1] * torque[1]
+    yaw = mix[:, 2] * torque[2]
+    coll = mix[:, 3] * thrust
+    sat_pos[:] = False
+    sat_neg[:] = False
+    u = coll + rp + yaw
+    if u.max() > 1.0 or u.min() < 0.0:
+        # 1) give up yaw as far as needed
+        k = 1.0
+        base = coll + rp
+        for i in range(4):
+            if yaw[i] > 0 and base[i] + yaw[i] > 1.0:
+                k = min(k, max(0.0, (1.0 - base[i]) / yaw[i]))
+            elif yaw[i] < 0 and base[i] + yaw[i] < 0.0:
+                k = min(k, max(0.0, -base[i] / yaw[i]))
+        if k < 1.0:
+            sat_pos[2] = torque[2] > 0
+            sat_neg[2] = torque[2] <= 0
+        u = base + k * yaw
+        # 2) shift the collective
+        if u.max() > 1.0 and u.min() - (u.max() - 1.0) >= 0.0:
+            u = u - (u.max() - 1.0)
+        elif u.min() < 0.0 and u.max() - u.min() <= 1.0:
+            u = u - u.min()
+        # 3) scale roll and pitch about the collective
+        if u.max() > 1.0 + 1e-9 or u.min() < -1e-9:
+            center = min(max(thrust, 0.0), 1.0)
+            dev = u - center
+            scale = 1.0
+            for i in range(4):
+                if dev[i] > 0:
+                    scale = min(scale, (1.0 - center) / dev[i])
+                elif dev[i] < 0:
+                    scale = min(scale, center / -dev[i])
+            u = center + dev * max(scale, 0.0)
+            for a in range(2):
+                sat_pos[a] = torque[a] > 0
+                sat_neg[a] = torque[a] < 0
+    return np.minimum(np.maximum(u, 0.0), 1.0)

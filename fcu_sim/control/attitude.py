@@ -8,46 +8,60 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from fcu_sim.params import ParamStore
-from fcu_sim.physics.rotation import dcm_to_quat, quat_conjugate, quat_multiply, quat_to_dcm
+from fcu_sim.physics.rotation import (
+    cross3,
+    dcm_to_quat,
+    norm3,
+    quat_conjugate,
+    quat_multiply,
+    quat_to_dcm,
+)
 
 
+@njit(cache=True)
 def quat_from_two_vectors(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     """Shortest rotation taking unit vector ``src`` to ``dst``."""
-    cr = np.cross(src, dst)
-    dt = float(np.dot(src, dst))
-    if np.linalg.norm(cr) < 1e-6 and dt < 0:
-        # opposite vectors: rotate 180° about any axis orthogonal to src
-        axis = np.cross(src, [1.0, 0.0, 0.0])
-        if np.linalg.norm(axis) < 1e-6:
-            axis = np.cross(src, [0.0, 1.0, 0.0])
-        axis /= np.linalg.norm(axis)
-        return np.array([0.0, *axis])
-    q = np.array([dt + math.sqrt(float(np.dot(src, src) * np.dot(dst, dst))), *cr])
-    return q / np.linalg.norm(q)
+    cr = cross3(src, dst)
+    dt = src[0] * dst[0] + src[1] * dst[1] + src[2] * dst[2]
+    if norm3(cr) < 1e-6 and dt < 0:
+        # opposite vectors: rotate 180° about an axis orthogonal to src
+        axis = cross3(src, np.array([1.0, 0.0, 0.0]))
+        if norm3(axis) < 1e-6:
+            axis = cross3(src, np.array([0.0, 1.0, 0.0]))
+        axis = axis / norm3(axis)
+        return np.array([0.0, axis[0], axis[1], axis[2]])
+    q = np.array([dt + math.sqrt((src @ src) * (dst @ dst)), cr[0], cr[1], cr[2]])
+    return q / math.sqrt(q @ q)
 
 
+@njit(cache=True)
 def canonical(q: np.ndarray) -> np.ndarray:
     return -q if q[0] < 0 else q
 
 
+@njit(cache=True)
 def thrust_to_attitude(thr_sp: np.ndarray, yaw_sp: float) -> tuple[np.ndarray, float]:
     """Attitude set-point and collective thrust for a NED thrust vector (PX4 ControlMath).
 
     Returns ``(q_d, thrust)``, ``thrust = |thr_sp|`` (normalised, along -z_body).
     """
-    norm = float(np.linalg.norm(thr_sp))
+    norm = norm3(thr_sp)
     body_z = -thr_sp / norm if norm > 1e-6 else np.array([0.0, 0.0, 1.0])
     y_c = np.array([-math.sin(yaw_sp), math.cos(yaw_sp), 0.0])
-    body_x = np.cross(y_c, body_z)
+    body_x = cross3(y_c, body_z)
     if body_z[2] < 0.0:
         body_x = -body_x
     if abs(body_z[2]) < 1e-6:
         body_x = np.array([0.0, 0.0, 1.0])  # vertical thrust impossible: PX4's choice
-    body_x /= np.linalg.norm(body_x)
-    body_y = np.cross(body_z, body_x)
-    R = np.column_stack((body_x, body_y, body_z))
+    body_x = body_x / norm3(body_x)
+    body_y = cross3(body_z, body_x)
+    R = np.empty((3, 3))
+    R[:, 0] = body_x
+    R[:, 1] = body_y
+    R[:, 2] = body_z
     return dcm_to_quat(R), norm
 
 
@@ -74,27 +88,29 @@ class AttitudeControl:
     def update(self, q: np.ndarray, q_d: np.ndarray, yawspeed_ff: float = math.nan) -> np.ndarray:
         if self._version != self.params.version:
             self._reload()
-        R = quat_to_dcm(q)
-        e_z = R[:, 2]
-        e_z_d = quat_to_dcm(q_d)[:, 2]
-        qd_red = quat_from_two_vectors(e_z, e_z_d)
-        if abs(qd_red[1]) > 1 - 1e-5 or abs(qd_red[2]) > 1 - 1e-5:
-            qd_red = q_d  # vehicle and thrust exactly opposite
-        else:
-            qd_red = quat_multiply(qd_red, q)  # reduced desired attitude in the world frame
-        # mix full and reduced desired attitude with the yaw weight
-        q_mix = canonical(quat_multiply(quat_conjugate(qd_red), q_d))
-        w = min(max(q_mix[0], -1.0), 1.0)
-        z = min(max(q_mix[3], -1.0), 1.0)
-        qd = quat_multiply(
-            qd_red,
-            np.array(
-                [math.cos(self.yaw_w * math.acos(w)), 0.0, 0.0, math.sin(self.yaw_w * math.asin(z))]
-            ),
-        )
-        # attitude error: e = 2 imag(canonical(q^-1 q_d))
-        qe = canonical(quat_multiply(quat_conjugate(q), qd))
-        rate_sp = 2.0 * qe[1:] * self.gain
-        if math.isfinite(yawspeed_ff):
-            rate_sp = rate_sp + R.T[:, 2] * yawspeed_ff
-        return np.clip(rate_sp, -self.rate_limit, self.rate_limit)
+        return attitude_rate_setpoint(q, q_d, yawspeed_ff, self.gain, self.yaw_w, self.rate_limit)
+
+
+@njit(cache=True)
+def attitude_rate_setpoint(q, q_d, yawspeed_ff, gain, yaw_w, rate_limit):
+    """PX4 ``AttitudeControl::update``: reduced attitude first, yaw mixed in with weight
+    ``yaw_w``; ``e = 2 imag(canonical(q⁻¹ q_d'))``, ``ω_sp = K ⊙ e`` (+ yaw-rate feed-forward)."""
+    R = quat_to_dcm(q)
+    e_z = R[:, 2].copy()
+    e_z_d = quat_to_dcm(q_d)[:, 2].copy()
+    qd_red = quat_from_two_vectors(e_z, e_z_d)
+    if abs(qd_red[1]) > 1 - 1e-5 or abs(qd_red[2]) > 1 - 1e-5:
+        qd_red = q_d.copy()  # vehicle and thrust exactly opposite
+    else:
+        qd_red = quat_multiply(qd_red, q)  # reduced desired attitude in the world frame
+    q_mix = canonical(quat_multiply(quat_conjugate(qd_red), q_d))
+    w = min(max(q_mix[0], -1.0), 1.0)
+    z = min(max(q_mix[3], -1.0), 1.0)
+    qd = quat_multiply(
+        qd_red, np.array([math.cos(yaw_w * math.acos(w)), 0.0, 0.0, math.sin(yaw_w * math.asin(z))])
+    )
+    qe = canonical(quat_multiply(quat_conjugate(q), qd))
+    rate_sp = 2.0 * qe[1:] * gain
+    if math.isfinite(yawspeed_ff):
+        rate_sp = rate_sp + R.T[:, 2] * yawspeed_ff  # world z in body, times the yaw rate
+    return np.minimum(np.maximum(rate_sp, -rate_limit), rate_limit)

@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from fcu_sim.params import ParamStore
 
@@ -51,23 +52,6 @@ class TrajectorySetpoint:
             np.all(np.isfinite(self.position) | np.isfinite(self.velocity)
                    | np.isfinite(self.acceleration))
         )
-
-
-def _constrain_xy(v0: np.ndarray, v1: np.ndarray, max_norm: float) -> np.ndarray:
-    """``v0 + v1`` limited to ``max_norm``, giving ``v0`` priority (PX4 ``constrainXY``)."""
-    total = v0 + v1
-    if np.linalg.norm(total) <= max_norm:
-        return total
-    if np.linalg.norm(v0) >= max_norm:
-        return v0 / np.linalg.norm(v0) * max_norm
-    if np.linalg.norm(v1) < 1e-9:
-        return v0
-    # largest s in [0, 1] with |v0 + s v1| = max_norm
-    a = float(v1 @ v1)
-    b = 2.0 * float(v0 @ v1)
-    c = float(v0 @ v0) - max_norm**2
-    s = (-b + math.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a)
-    return v0 + s * v1
 
 
 class PositionControl:
@@ -114,68 +98,96 @@ class PositionControl:
         if self._version != self.params.version:
             self._reload()
         dt = min(max(dt, 0.002), 0.04)  # PX4 clamps dt to 2-40 ms
-        # --- position P, eq. v_sp = v_ff + Kp (p_sp - p)
-        vel_sp_pos = np.where(np.isfinite(sp.position), (sp.position - pos) * self.Kp, 0.0)
-        vel_ff = np.where(np.isfinite(sp.velocity), sp.velocity, 0.0)
-        has_vel = np.isfinite(sp.position) | np.isfinite(sp.velocity)
-        vel_sp = vel_sp_pos + vel_ff
-        vel_sp[:2] = _constrain_xy(vel_sp_pos[:2], vel_ff[:2], self.vel_max_xy)
-        vel_sp[2] = min(max(vel_sp[2], -self.vel_max_up), self.vel_max_dn)
-        vel_sp = np.where(has_vel, vel_sp, math.nan)
-        self.vel_sp = vel_sp
-        # --- velocity PID, D on measured acceleration
-        vel_error = np.where(np.isfinite(vel_sp), vel_sp - vel, 0.0)
-        acc_fb = np.where(np.isfinite(vel_sp), self.Kv * vel_error + self.vel_int
-                          - self.Kd * vel_dot, 0.0)
-        acc_sp = acc_fb + np.where(np.isfinite(sp.acceleration), sp.acceleration, 0.0)
-        self.acc_sp = acc_sp
-        thr_sp = self._acceleration_to_thrust(acc_sp, tilt_max)
-        # --- vertical anti-windup: stop integrating when thrust is at a limit
-        if (thr_sp[2] >= -self.thr_min and vel_error[2] >= 0.0) or (
-            thr_sp[2] <= -self.thr_max and vel_error[2] <= 0.0
-        ):
-            vel_error[2] = 0.0
-        # --- vertical priority with a horizontal margin
-        thr_xy = thr_sp[:2]
-        thr_xy_norm = float(np.linalg.norm(thr_xy))
-        allocated_xy = min(thr_xy_norm, self.thr_xy_marg)
-        thr_z_max = math.sqrt(max(self.thr_max**2 - allocated_xy**2, 0.0))
-        thr_sp[2] = max(thr_sp[2], -thr_z_max)
-        thr_max_xy = math.sqrt(max(self.thr_max**2 - thr_sp[2] ** 2, 0.0))
-        if thr_xy_norm > thr_max_xy:
-            thr_sp[:2] = thr_xy / thr_xy_norm * thr_max_xy
-        # --- horizontal tracking anti-windup
-        acc_produced_xy = thr_sp[:2] * (G / self.thr_hover)
-        if float(acc_sp[:2] @ acc_sp[:2]) > float(acc_produced_xy @ acc_produced_xy):
-            arw_gain = 2.0 / self.Kv[0]
-            vel_error[:2] -= arw_gain * (acc_sp[:2] - acc_produced_xy)
-        self.vel_int = self.vel_int + vel_error * self.Ki * dt
-        self.vel_int[2] = min(max(self.vel_int[2], -G), G)
+        limits = np.array([self.vel_max_xy, self.vel_max_up, self.vel_max_dn, self.thr_hover,
+                           self.thr_min, self.thr_max, self.thr_xy_marg,
+                           self.tilt_max if tilt_max is None else tilt_max])
+        thr_sp, self.vel_sp, self.acc_sp = position_control_step(
+            sp.position, sp.velocity, sp.acceleration, pos, vel, vel_dot, dt,
+            self.Kp, self.Kv, self.Ki, self.Kd, limits, self.vel_int)
         self.thr_sp = thr_sp
-        ok = bool(np.all(np.isfinite(thr_sp)))
-        return thr_sp, ok
-
-    def _acceleration_to_thrust(self, acc_sp: np.ndarray, tilt_max: float | None) -> np.ndarray:
-        body_z = np.array([-acc_sp[0], -acc_sp[1], G])
-        body_z /= np.linalg.norm(body_z)
-        body_z = _limit_tilt(body_z, self.tilt_max if tilt_max is None else tilt_max)
-        collective = acc_sp[2] * (self.thr_hover / G) - self.thr_hover
-        collective /= float(body_z[2])
-        collective = min(collective, -self.thr_min)
-        return body_z * collective
+        return thr_sp, bool(np.all(np.isfinite(thr_sp)))
 
 
+@njit(cache=True)
+def position_control_step(p_sp, v_sp_ff, a_sp_ff, pos, vel, vel_dot, dt, Kp, Kv, Ki, Kd,
+                          limits, vel_int):
+    """One PX4 position + velocity control step; updates ``vel_int`` in place.
+
+    ``limits`` = (XY_VEL_MAX, Z_VEL_MAX_UP, Z_VEL_MAX_DN, THR_HOVER, THR_MIN, THR_MAX,
+    THR_XY_MARG, tilt_max [rad]). Returns ``(thr_sp, vel_sp, acc_sp)``.
+    """
+    vel_max_xy, vel_max_up, vel_max_dn, thr_hover, thr_min, thr_max, thr_xy_marg, tilt = limits
+    # --- position P: v_sp = v_ff + Kp (p_sp - p); NaN components are "not set"
+    vel_sp_pos = np.where(np.isfinite(p_sp), (p_sp - pos) * Kp, 0.0)
+    vel_ff = np.where(np.isfinite(v_sp_ff), v_sp_ff, 0.0)
+    has_vel = np.isfinite(p_sp) | np.isfinite(v_sp_ff)
+    vel_sp = vel_sp_pos + vel_ff
+    vel_sp[:2] = _constrain_xy(vel_sp_pos[:2], vel_ff[:2], vel_max_xy)  # P has priority
+    vel_sp[2] = min(max(vel_sp[2], -vel_max_up), vel_max_dn)
+    vel_sp = np.where(has_vel, vel_sp, np.nan)
+    # --- velocity PID, D on the measured acceleration
+    vel_error = np.where(has_vel, vel_sp - vel, 0.0)
+    acc_fb = np.where(has_vel, Kv * vel_error + vel_int - Kd * vel_dot, 0.0)
+    acc_sp = acc_fb + np.where(np.isfinite(a_sp_ff), a_sp_ff, 0.0)
+    # --- acceleration -> thrust vector: decoupled, tilt-limited
+    body_z = np.array([-acc_sp[0], -acc_sp[1], G])
+    body_z = _limit_tilt(body_z / math.sqrt(body_z @ body_z), tilt)
+    collective = (acc_sp[2] * (thr_hover / G) - thr_hover) / body_z[2]
+    thr_sp = body_z * min(collective, -thr_min)
+    # --- vertical anti-windup: stop integrating when thrust is at a limit
+    if (thr_sp[2] >= -thr_min and vel_error[2] >= 0.0) or (
+        thr_sp[2] <= -thr_max and vel_error[2] <= 0.0
+    ):
+        vel_error[2] = 0.0
+    # --- vertical priority with a horizontal margin
+    thr_xy_norm = math.sqrt(thr_sp[0] ** 2 + thr_sp[1] ** 2)
+    allocated_xy = min(thr_xy_norm, thr_xy_marg)
+    thr_sp[2] = max(thr_sp[2], -math.sqrt(max(thr_max**2 - allocated_xy**2, 0.0)))
+    thr_max_xy = math.sqrt(max(thr_max**2 - thr_sp[2] ** 2, 0.0))
+    if thr_xy_norm > thr_max_xy:
+        thr_sp[:2] = thr_sp[:2] / thr_xy_norm * thr_max_xy
+    # --- horizontal tracking anti-windup (PX4: e' = e - 2/Kp_v (a_sp - a_produced))
+    acc_produced_xy = thr_sp[:2] * (G / thr_hover)
+    if acc_sp[:2] @ acc_sp[:2] > acc_produced_xy @ acc_produced_xy:
+        vel_error[:2] -= (2.0 / Kv[0]) * (acc_sp[:2] - acc_produced_xy)
+    vel_int += vel_error * Ki * dt
+    vel_int[2] = min(max(vel_int[2], -G), G)
+    return thr_sp, vel_sp, acc_sp
+
+
+@njit(cache=True)
+def _constrain_xy(v0: np.ndarray, v1: np.ndarray, max_norm: float) -> np.ndarray:
+    """``v0 + v1`` limited to ``max_norm``, giving ``v0`` priority (PX4 ``constrainXY``)."""
+    total = v0 + v1
+    if math.sqrt(total @ total) <= max_norm:
+        return total
+    n0 = math.sqrt(v0 @ v0)
+    if n0 >= max_norm:
+        return v0 / n0 * max_norm
+    a = v1 @ v1
+    if a < 1e-18:
+        return v0
+    # largest s in [0, 1] with |v0 + s v1| = max_norm
+    b = 2.0 * (v0 @ v1)
+    c = v0 @ v0 - max_norm**2
+    s = (-b + math.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a)
+    return v0 + s * v1
+
+
+@njit(cache=True)
 def _limit_tilt(body_unit: np.ndarray, max_angle: float) -> np.ndarray:
-    """Rotate ``body_unit`` towards world up until its tilt is at most ``max_angle``."""
-    up = np.array([0.0, 0.0, 1.0])
-    dot = min(max(float(body_unit @ up), -1.0), 1.0)
-    angle = math.acos(dot)
-    if angle <= max_angle:
+    """Rotate ``body_unit`` towards world down-axis (0, 0, 1) until its tilt is at most
+    ``max_angle``."""
+    dot = min(max(body_unit[2], -1.0), 1.0)
+    if math.acos(dot) <= max_angle:
         return body_unit
-    rejection = body_unit - dot * up
-    n = float(np.linalg.norm(rejection))
+    rejection = body_unit.copy()
+    rejection[2] = 0.0
+    n = math.sqrt(rejection @ rejection)
     if n < 1e-9:
         rejection = np.array([1.0, 0.0, 0.0])
     else:
-        rejection /= n
-    return math.cos(max_angle) * up + math.sin(max_angle) * rejection
+        rejection = rejection / n
+    out = math.sin(max_angle) * rejection
+    out[2] = math.cos(max_angle)
+    return out

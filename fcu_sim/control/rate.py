@@ -15,12 +15,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from fcu_sim.control.filters import LowPass2p
 from fcu_sim.params import ParamStore
 
 _AXES = (("ROLLRATE", "RR"), ("PITCHRATE", "PR"), ("YAWRATE", "YR"))
-_I_FACTOR_RATE = math.radians(400.0)
+I_FACTOR_RATE = math.radians(400.0)
 
 
 class RateControl:
@@ -63,21 +64,25 @@ class RateControl:
             self._prev_rate = rate.copy()
         angular_accel = self.dgyro_lpf.apply((rate - self._prev_rate) / dt)
         self._prev_rate = rate.copy()
-        rate_error = rate_sp - rate
-        torque = (
-            self.gain_p * rate_error
-            + self.integral
-            - self.gain_d * angular_accel
-            + self.gain_ff * rate_sp
-        )
-        if not landed:
-            self._update_integral(rate_error, dt)
-        return torque
+        return rate_pid(rate, rate_sp, angular_accel, dt, landed, self.gain_p, self.gain_i,
+                        self.gain_d, self.gain_ff, self.int_lim, self.integral,
+                        self.saturation_positive, self.saturation_negative)
 
-    def _update_integral(self, rate_error: np.ndarray, dt: float) -> None:
-        e = rate_error.copy()
-        e[self.saturation_positive] = np.minimum(e[self.saturation_positive], 0.0)
-        e[self.saturation_negative] = np.maximum(e[self.saturation_negative], 0.0)
-        i_factor = np.maximum(0.0, 1.0 - (e / _I_FACTOR_RATE) ** 2)
-        candidate = self.integral + i_factor * self.gain_i * e * dt
-        self.integral = np.clip(candidate, -self.int_lim, self.int_lim)
+
+@njit(cache=True)
+def rate_pid(rate, rate_sp, angular_accel, dt, landed, gain_p, gain_i, gain_d, gain_ff, int_lim,
+             integral, sat_pos, sat_neg):
+    """τ = P e + I − D ω̇ + FF ω_sp; updates ``integral`` in place (PX4 rules)."""
+    rate_error = rate_sp - rate
+    torque = gain_p * rate_error + integral - gain_d * angular_accel + gain_ff * rate_sp
+    if not landed:
+        for i in range(3):
+            e = rate_error[i]
+            if sat_pos[i]:
+                e = min(e, 0.0)  # do not wind further into a positive saturation
+            if sat_neg[i]:
+                e = max(e, 0.0)
+            i_factor = max(0.0, 1.0 - (e / I_FACTOR_RATE) ** 2)  # less I for large errors
+            candidate = integral[i] + i_factor * gain_i[i] * e * dt
+            integral[i] = min(max(candidate, -int_lim[i]), int_lim[i])
+    return torque

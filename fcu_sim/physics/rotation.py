@@ -1,7 +1,7 @@
 """Quaternion and rotation helpers (Hamilton, ``[w, x, y, z]``, body FRD -> world NED).
 
-Plain NumPy for readability outside the hot path; the physics kernel has its own jitted
-copies of the few it needs.
+Jitted with numba (they run in the 250 Hz loops); callable from Python and from other
+jitted kernels alike. Arguments are NumPy float arrays.
 """
 
 from __future__ import annotations
@@ -9,12 +9,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 
+@njit(cache=True)
 def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Hamilton product ``p ⊗ q``."""
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
+    pw, px, py, pz = p[0], p[1], p[2], p[3]
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
     return np.array(
         [
             pw * qw - px * qx - py * qy - pz * qz,
@@ -25,13 +27,15 @@ def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     )
 
 
+@njit(cache=True)
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
     return np.array([q[0], -q[1], -q[2], -q[3]])
 
 
+@njit(cache=True)
 def quat_to_dcm(q: np.ndarray) -> np.ndarray:
     """Rotation matrix R (body -> world) of a unit quaternion."""
-    w, x, y, z = q
+    w, x, y, z = q[0], q[1], q[2], q[3]
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -41,26 +45,31 @@ def quat_to_dcm(q: np.ndarray) -> np.ndarray:
     )
 
 
+@njit(cache=True)
 def dcm_to_quat(R: np.ndarray) -> np.ndarray:
     """Unit quaternion (w >= 0) of a rotation matrix (Shepperd's method)."""
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0:
         s = math.sqrt(tr + 1.0) * 2
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
+                      (R[1, 0] - R[0, 1]) / s])
     elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
         s = math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) * 2
-        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+        q = np.array([(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s,
+                      (R[0, 2] + R[2, 0]) / s])
     elif R[1, 1] > R[2, 2]:
         s = math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2]) * 2
-        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+        q = np.array([(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s,
+                      (R[1, 2] + R[2, 1]) / s])
     else:
         s = math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2
-        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
+        q = np.array([(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s,
+                      (R[1, 2] + R[2, 1]) / s, 0.25 * s])
+    q = q / np.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
     return q if q[0] >= 0 else -q
 
 
+@njit(cache=True)
 def euler_to_quat(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """Quaternion of ZYX Euler angles (yaw, then pitch, then roll)."""
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
@@ -76,15 +85,41 @@ def euler_to_quat(roll: float, pitch: float, yaw: float) -> np.ndarray:
     )
 
 
+@njit(cache=True)
 def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
     """ZYX Euler angles (roll, pitch, yaw) of a unit quaternion."""
-    w, x, y, z = q
+    w, x, y, z = q[0], q[1], q[2], q[3]
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return roll, pitch, yaw
 
 
+@njit(cache=True)
 def wrap_pi(angle: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+@njit(cache=True)
+def norm3(a: np.ndarray) -> float:
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@njit(cache=True)
+def integrate_quat(q: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
+    """``q ⊗ exp(ω dt / 2)``: exact for a constant body rate over ``dt``."""
+    n = norm3(omega)
+    angle = n * dt
+    if angle < 1e-12:
+        return q.copy()
+    s = math.sin(angle / 2) / n
+    dq = np.array([math.cos(angle / 2), omega[0] * s, omega[1] * s, omega[2] * s])
+    qn = quat_multiply(q, dq)
+    return qn / math.sqrt(qn[0] ** 2 + qn[1] ** 2 + qn[2] ** 2 + qn[3] ** 2)
