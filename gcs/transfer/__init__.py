@@ -1,0 +1,38 @@
+"""H-infinity transfer learning between a source and a target system (thesis Chapter 10).
+
+* :mod:`.weights` -- ``makeweight``-like first-order performance weight W(s).
+* :mod:`.plants` -- source/target models with dead time; uncertain families (samples, corners).
+* :mod:`.structure` -- fixed map structure eq. (10.10), Hurwitz by construction.
+* :mod:`.synthesis` -- robust min-max of eq. (10.7) on a frequency grid, verified with
+  ``control.norm``; the frozen :class:`TransferMap`.
+* :mod:`.apply` -- u_2 = M u_1^L on a set-point table, and Algorithm 4 (S-ILC on the source,
+  transfer, S-ILC on the target).
+"""
+
+from .apply import TransferResult, algorithm4, discretise_map, learn, transfer_setpoints
+from .plants import Plant, coefficient_family, responses, second_order, second_order_family
+from .structure import MapStructure, factor_params, poly_from_factors
+from .synthesis import SynthesisOptions, TransferMap, map_tf, synthesize_map, weighted_norm
+from .weights import makeweight
+
+__all__ = [
+    "MapStructure",
+    "Plant",
+    "SynthesisOptions",
+    "TransferMap",
+    "TransferResult",
+    "algorithm4",
+    "coefficient_family",
+    "discretise_map",
+    "factor_params",
+    "learn",
+    "makeweight",
+    "map_tf",
+    "poly_from_factors",
+    "responses",
+    "second_order",
+    "second_order_family",
+    "synthesize_map",
+    "transfer_setpoints",
+    "weighted_norm",
+]
