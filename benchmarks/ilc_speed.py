@@ -53,8 +53,7 @@ def time_update(N: int, n_axes: int, bounds, solver: str, repeats: int) -> dict:
     setup = time.perf_counter() - t0
     cold, warm = [], []
     for _ in range(repeats):
-        for ax in ilc.qilc.axes:
-            ax._warm = None  # cold: no active set remembered from a previous update
+        ilc.qilc.forget_warm_start()  # cold: no active set from a previous update
         t0 = time.perf_counter()
         step = ilc.update(U, Y, Yd)
         cold.append(time.perf_counter() - t0)

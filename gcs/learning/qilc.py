@@ -79,6 +79,7 @@ class QPResult:
     solver: str
     iterations: int
     max_violation: float  # of the scaled constraints (relative to the bound)
+    active_set: tuple[np.ndarray, np.ndarray] | None = None  # (upper, lower) rows at bound
 
 
 class QILCUpdater:
@@ -127,9 +128,6 @@ class QILCUpdater:
         self._W = None  # M^-1 G^T
         self._S = None  # G M^-1 G^T
         self._cvx = None
-        # last optimal active set: a warm start only (the KKT check makes the result
-        # independent of it, the optimum being unique since M > 0)
-        self._warm: tuple[np.ndarray, np.ndarray] | None = None
 
     # ---------------------------------------------------------------- unconstrained
     def rhs(self, U_j: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -155,8 +153,14 @@ class QILCUpdater:
         return float(max(0.0, np.max(g - self.hi), np.max(self.lo - g)))
 
     # ---------------------------------------------------------------- constrained
-    def solve(self, U_j: np.ndarray, target: np.ndarray) -> QPResult:
-        """Minimise eq. (9.6) subject to eq. (9.7) if bounds are set."""
+    def solve(self, U_j: np.ndarray, target: np.ndarray,
+              warm: tuple[np.ndarray, np.ndarray] | None = None) -> QPResult:
+        """Minimise eq. (9.6) subject to eq. (9.7) if bounds are set.
+
+        ``warm``: an active set (e.g. ``QPResult.active_set`` of the previous update) to start
+        the active-set method from; the KKT check makes the result independent of it (the
+        optimum is unique since M > 0).
+        """
         U_j = np.asarray(U_j, dtype=float)
         target = np.asarray(target, dtype=float)
         U0 = self.unconstrained(U_j, target)
@@ -164,7 +168,7 @@ class QILCUpdater:
         if self.bounds is None or v0 <= self.tol:
             return QPResult(U0, False, "closed_form", 0, v0)
         if self.solver == "active_set":
-            res = self._active_set(U0)
+            res = self._active_set(U0, warm)
             if res is None:
                 res = self._ipm(U0, self.rhs(U_j, target))
             if res is not None:
@@ -176,7 +180,7 @@ class QILCUpdater:
             self._W = sla.cho_solve(self._chol, self.G.T)
             self._S = self.G @ self._W
 
-    def _active_set(self, U0: np.ndarray, max_iter: int = 15) -> QPResult | None:
+    def _active_set(self, U0: np.ndarray, warm=None, max_iter: int = 15) -> QPResult | None:
         """Primal-dual active set (semismooth Newton) on the dual of the box-constrained QP.
 
         Stationarity ``M U - q + G^T lam = 0`` gives ``U = U0 - W lam`` and
@@ -186,9 +190,8 @@ class QILCUpdater:
         S, W = self._S, self._W
         g0 = self.G @ U0
         n = g0.shape[0]
-        c = 1.0 / np.mean(np.diag(S))
-        if self._warm is not None:
-            up, dn = self._warm
+        if warm is not None:
+            up, dn = warm
         else:
             up = g0 > self.hi
             dn = g0 < self.lo
@@ -203,8 +206,12 @@ class QILCUpdater:
                 SAA = S[np.ix_(A, A)]
                 lam[A] = sla.solve(SAA, g0[A] - b[A], assume_a="pos")
             g = g0 - S[:, A] @ lam[A]
-            new_up = lam + c * (g - self.hi) > 0
-            new_dn = lam + c * (g - self.lo) < 0
+            # active rows stay while their multiplier has the right sign, inactive rows enter
+            # when violated; both with tolerances so that degenerate rows (at the bound with
+            # lam ~ 0) do not flip-flop
+            eps = 1e-9 * max(1.0, float(np.max(np.abs(lam))))
+            new_up = np.where(up, lam >= -eps, ~dn & (g > self.hi + self.tol))
+            new_dn = np.where(dn, lam <= eps, ~up & (g < self.lo - self.tol))
             changes.append(int(np.sum(new_up != up) + np.sum(new_dn != dn)))
             if changes[-1] == 0:
                 break
@@ -216,11 +223,11 @@ class QILCUpdater:
         A = up | dn
         U = U0 - W[:, A] @ lam[A]
         viol = self.violation(U)
-        dual_ok = np.all(lam[up] >= -1e-12) and np.all(lam[dn] <= 1e-12)
+        eps = 1e-9 * max(1.0, float(np.max(np.abs(lam))))
+        dual_ok = np.all(lam[up] >= -eps) and np.all(lam[dn] <= eps)
         if viol > self.tol or not dual_ok:
             return None
-        self._warm = (up, dn)
-        return QPResult(U, True, "active_set", n_iter, viol)
+        return QPResult(U, True, "active_set", n_iter, viol, (up, dn))
 
     def _GtWG(self, w: np.ndarray) -> np.ndarray:
         """``G^T diag(w) G`` for the banded stencil of G (pentadiagonal, O(N))."""
@@ -300,7 +307,9 @@ class QILCUpdater:
             return None
         # polish on the active set identified by the multipliers
         self._precompute()
-        up, dn = z1 > s1, z2 > s2
+        # active: multiplier dominates the slack, or the row sits on its bound
+        up, dn = (z1 > s1) | (s1 < 1e-8), (z2 > s2) | (s2 < 1e-8)
+        dn &= ~up
         A = up | dn
         b = np.where(up, self.hi, self.lo)
         g0 = G @ U0
@@ -308,14 +317,20 @@ class QILCUpdater:
         try:
             lam[A] = sla.solve(self._S[np.ix_(A, A)], g0[A] - b[A], assume_a="pos")
             Up = U0 - self._W[:, A] @ lam[A]
-            ok = (self.violation(Up) <= self.tol and np.all(lam[up] >= -1e-12)
-                  and np.all(lam[dn] <= 1e-12))
+            eps = 1e-7 * max(1.0, float(np.max(np.abs(lam))))  # KKT sign, to IPM accuracy
+            ok = (self.violation(Up) <= self.tol and np.all(lam[up] >= -eps)
+                  and np.all(lam[dn] <= eps))
         except (np.linalg.LinAlgError, ValueError):
             ok = False
         if ok:
-            self._warm = (up, dn)
-            return QPResult(Up, True, "ipm+polish", it, self.violation(Up))
-        return QPResult(U, True, "ipm", it, self.violation(U))
+            return QPResult(Up, True, "ipm+polish", it, self.violation(Up), (up, dn))
+        # degenerate rows make the multiplier test ambiguous: let the active-set method
+        # finish from the interior point's active set (usually one or two iterations)
+        res = self._active_set(U0, (up, dn))
+        if res is not None:
+            return QPResult(res.U, True, "ipm+active_set", it + res.iterations,
+                            res.max_violation, res.active_set)
+        return QPResult(U, True, "ipm", it, self.violation(U), (up, dn))
 
     def _build_cvxpy(self):
         import cvxpy as cp
@@ -365,6 +380,8 @@ class LiftedQILC:
                  bounds: AccelBounds | None = None, solver: Solver = "active_set") -> None:
         self.model = model
         self.axes = []
+        # warm-start active sets per axis (hints only; never change the optimum)
+        self._warm: list[tuple[np.ndarray, np.ndarray] | None] = [None] * model.n_axes
         cache: dict[bytes, QILCUpdater] = {}
         for a in range(model.n_axes):
             key = model.markov[a].tobytes()
@@ -373,7 +390,17 @@ class LiftedQILC:
             self.axes.append(cache[key])
 
     def solve(self, U_j: np.ndarray, target: np.ndarray) -> list[QPResult]:
-        return [ax.solve(U_j[a], target[a]) for a, ax in enumerate(self.axes)]
+        out = []
+        for a, ax in enumerate(self.axes):
+            res = ax.solve(U_j[a], target[a], self._warm[a])
+            if res.active_set is not None:
+                self._warm[a] = res.active_set
+            out.append(res)
+        return out
+
+    def forget_warm_start(self) -> None:
+        """Drop the remembered active sets (benchmarks: time a cold update)."""
+        self._warm = [None] * len(self.axes)
 
 
 @dataclass(frozen=True)
