@@ -78,11 +78,14 @@ class MapStructure:
     """Orders of the map: numerator degree ``n_num``, denominator degree ``n_den``.
 
     eq. (10.10) is ``MapStructure(2, 2)``; eq. (10.14)-(10.15) are ``MapStructure(3, 3)``.
-    ``theta`` stacks the numerator then the denominator factor parameters.
+    ``theta`` stacks the numerator then the denominator factor parameters.  With
+    ``free_gain`` (not the thesis' structure) the map is ``K N(s) / D(s)``, ``K = e^{theta_K}``
+    > 0 last in ``theta``, so that M(0) can differ from 1.
     """
 
     n_num: int
     n_den: int
+    free_gain: bool = False
 
     def __post_init__(self) -> None:
         if not (0 <= self.n_num <= self.n_den):
@@ -91,25 +94,42 @@ class MapStructure:
 
     @property
     def n_params(self) -> int:
-        return _n_factor_params(self.n_num) + _n_factor_params(self.n_den)
+        return (_n_factor_params(self.n_num) + _n_factor_params(self.n_den)
+                + int(self.free_gain))
 
     def split(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         theta = np.asarray(theta, dtype=float)
         if theta.shape != (self.n_params,):
             raise ValueError(f"theta has shape {theta.shape}; expected ({self.n_params},)")
-        return theta[:self.n_num], theta[self.n_num:]
+        return theta[:self.n_num], theta[self.n_num:self.n_num + self.n_den]
+
+    def gain(self, theta: np.ndarray) -> float:
+        """K (1 unless ``free_gain``)."""
+        return float(np.exp(theta[-1])) if self.free_gain else 1.0
 
     def polys(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(numerator, denominator) coefficients, highest power first, constant terms 1."""
+        """(numerator, denominator) coefficients, highest power first (den constant 1)."""
         tn, td = self.split(theta)
-        return poly_from_factors(tn, self.n_num), poly_from_factors(td, self.n_den)
+        return (self.gain(theta) * poly_from_factors(tn, self.n_num),
+                poly_from_factors(td, self.n_den))
 
     def params(self, num, den, mirror: bool = False) -> np.ndarray:
-        """theta of a map given by its polynomials (scaled to unit constant terms)."""
+        """theta of a map given by its polynomials (scaled to unit constant terms).
+
+        Without ``free_gain`` the DC gain ``num[-1] / den[-1]`` is dropped (set to 1).
+        """
         num = np.asarray(num, dtype=float)
         den = np.asarray(den, dtype=float)
-        return np.concatenate([factor_params(num / num[-1], self.n_num, mirror),
-                               factor_params(den / den[-1], self.n_den, mirror)])
+        theta = [factor_params(num / num[-1], self.n_num, mirror),
+                 factor_params(den / den[-1], self.n_den, mirror)]
+        if self.free_gain:
+            K = num[-1] / den[-1]
+            if not K > 0:
+                if not mirror:
+                    raise ValueError(f"DC gain {K} of the map must be > 0")
+                K = abs(K) or 1.0
+            theta.append([np.log(K)])
+        return np.concatenate(theta)
 
     def response(self, theta: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``M(s)`` and ``d M / d theta`` (shape (n_params, len(s))) at complex points ``s``."""
@@ -131,4 +151,7 @@ class MapStructure:
                 val *= f
                 dlog[off + n - 1] = sign * tau * s / f
             M = M * val if sign > 0 else M / val
+        if self.free_gain:
+            M = M * self.gain(theta)
+            dlog[-1] = 1.0
         return M, M * dlog

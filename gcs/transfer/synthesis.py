@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import control
 import numpy as np
@@ -54,6 +55,11 @@ class SynthesisOptions:
     refine_rounds : grid refinements from the ``control.linfnorm`` peaks.
     pade_order : Padé order of the delays in the verification.
     theta_bounds : bounds of the log-coefficients of the factors.
+    tiebreak : ``"none"`` (default, the min-max of eq. 10.7 only) or ``"l2"``: a second,
+        lexicographic stage that picks, among the maps within ``tiebreak_slack`` of the min-max
+        value, the one with the least mean |e|^2 over the grid points in ``tiebreak_band``
+        [rad/s] (the min-max has a family of optimal maps; REPRODUCTION.md, Ch. 10).
+    tiebreak_slack : relative slack on the squared min-max value allowed to the second stage.
     """
 
     w_min: float = 1e-3
@@ -67,6 +73,9 @@ class SynthesisOptions:
     refine_rounds: int = 3
     pade_order: int = 8
     theta_bounds: tuple[float, float] = (-14.0, 10.0)
+    tiebreak: Literal["none", "l2"] = "none"
+    tiebreak_slack: float = 1e-3
+    tiebreak_band: tuple[float, float] = (0.1, 100.0)
 
 
 @dataclass(frozen=True)
@@ -79,6 +88,9 @@ class TransferMap:
     structure : orders of numerator and denominator.
     norm : verified worst case ``max_k ||W (G_1 - G_2^(k) M)||_inf`` (``control.norm``).
     norm_grid : the same worst case on the (refined) frequency grid, exact delays.
+    norm_minimax : the min-max value of the first stage on the grid (before the tie-break).
+    mean_sq : mean over models and grid points in ``tiebreak_band`` of |e|^2 (the second
+        stage's objective, reported also without it).
     worst_sample : index k of the worst family member.
     n_samples : K, size of the family the map was designed for.
     delays : how dead times were handled in ``norm`` (description).
@@ -92,6 +104,8 @@ class TransferMap:
     norm_grid: float
     worst_sample: int
     n_samples: int
+    norm_minimax: float = float("nan")
+    mean_sq: float = float("nan")
     delays: str = "none"
     theta: tuple[float, ...] = field(default=(), repr=False)
 
@@ -237,11 +251,67 @@ class _Problem:
         return best[1], float(best[0])
 
 
+    def band_mean(self, theta, band) -> float:
+        m = (self.w >= band[0]) & (self.w <= band[1])
+        return float(self.err2(theta)[:, m].mean()) if m.any() else float("nan")
+
+    def tiebreak(self, theta0, tau_star: float, opt: SynthesisOptions):
+        """Second stage: min mean |e|^2 s.t. |e_ik|^2 <= tau* (1 + slack), by exchange."""
+        st, p = self.structure, self.structure.n_params
+        bound = tau_star * (1.0 + opt.tiebreak_slack)
+        band = (self.w >= opt.tiebreak_band[0]) & (self.w <= opt.tiebreak_band[1])
+        if not band.any():
+            raise ValueError(f"tiebreak_band = {opt.tiebreak_band} holds no grid frequency")
+        sb, Ab, Bb = self.s[band], self.A[band], self.B[:, band]
+        E0 = max(float(self.err2(theta0)[:, band].mean()), 1e-300)
+
+        def obj(th):
+            M, dM = st.response(th, sb)
+            e = Ab - Bb * M
+            g = -2.0 * np.real((np.conj(e) * Bb).sum(axis=0) @ dM.T) / e.size
+            return float(np.mean(np.abs(e) ** 2)) / E0, g / E0
+
+        theta = np.asarray(theta0, dtype=float)
+        E = self.err2(theta)
+        active = {tuple(divmod(int(j), E.shape[1]))
+                  for j in np.flatnonzero((_local_max(E) & (E > 0.5 * bound)).ravel())}
+        active |= {tuple(divmod(int(j), E.shape[1])) for j in np.argsort(E, axis=None)[-20:]}
+        for _ in range(opt.max_rounds):
+            ks, iw = (np.array(v) for v in zip(*sorted(active), strict=True))
+            s, A, B = self.s[iw], self.A[iw], self.B[ks, iw]
+
+            def cons(x, s=s, A=A, B=B):
+                return 1.0 - np.abs(A - B * st.response(x, s)[0]) ** 2 / bound
+
+            def cons_jac(x, s=s, A=A, B=B):
+                M, dM = st.response(x, s)
+                return (2.0 * np.real(np.conj(A - B * M) * (-B * dM))).T / bound
+
+            res = minimize(obj, theta, jac=True, method="SLSQP",
+                           constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+                           bounds=[opt.theta_bounds] * p, options={"maxiter": 300, "ftol": 1e-12})
+            cand = np.clip(res.x, *opt.theta_bounds)
+            E = self.err2(cand)
+            viol = np.where(_local_max(E) & (E > bound * (1 + opt.rtol)), E, -np.inf)
+            new = [tuple(divmod(int(j), E.shape[1])) for j in np.argsort(viol, axis=None)
+                   [-opt.n_add:] if np.isfinite(viol.flat[j])]
+            new = [n for n in new if n not in active]
+            if not new:
+                theta = cand
+                break
+            active |= set(new)
+        if self.err2(theta).max() > bound * (1 + opt.rtol):  # no feasible second stage
+            return np.asarray(theta0, dtype=float)
+        return theta
+
+
 def _ls_start(G1: Plant, G2: Plant, W, st: MapStructure, w: np.ndarray) -> np.ndarray:
     """Linear least-squares (Levy) fit of the structure to G_1 / G_2, mirrored to Hurwitz."""
     wp = w[w > 0]
     s = 1j * wp
     Mi = G1.freqresp(wp) / G2.freqresp(wp)
+    K0 = abs(G1.dcgain() / G2.dcgain()) if st.free_gain else 1.0
+    Mi = Mi / K0
     Wn, Wd = (np.asarray(c, dtype=float).ravel() for c in control.tfdata(W))
     # e = W G_2 (M_i - N/D): weight the linear residual N - M_i D by |W G_2| / |D|, with
     # |D| ~ 1 + |s|^n (Levy's bias, roughly undone)
@@ -256,7 +326,7 @@ def _ls_start(G1: Plant, G2: Plant, W, st: MapStructure, w: np.ndarray) -> np.nd
     den = np.concatenate([X[st.n_num:][::-1], [1.0]])
     num[0] = num[0] if abs(num[0]) > 1e-6 else 1e-6
     den[0] = den[0] if abs(den[0]) > 1e-6 else 1e-6
-    return st.params(num, den, mirror=True)
+    return st.params(K0 * num, den, mirror=True)
 
 
 def synthesize_map(G1: Plant, targets: Sequence[Plant], W: control.TransferFunction,
@@ -304,7 +374,11 @@ def synthesize_map(G1: Plant, targets: Sequence[Plant], W: control.TransferFunct
         else:
             starts.append(rng.normal(0.0, 1.5, st.n_params))
     sols = [prob.exchange(t0, opt) for t0 in starts[:max(opt.starts, 1 + (x0 is not None))]]
-    theta, _ = min(sols, key=lambda r: r[1])
+    theta, tau_star = min(sols, key=lambda r: r[1])
+    if opt.tiebreak == "l2":
+        theta = prob.tiebreak(theta, tau_star, opt)
+    elif opt.tiebreak != "none":
+        raise ValueError(f"SynthesisOptions.tiebreak = {opt.tiebreak!r}, must be 'l2' or 'none'")
     pade = f"Padé order {opt.pade_order} in control.norm; exact e^(-jw tau) on the grid"
     has_delay = G1.delay > 0 or any(G.delay > 0 for G in targets)
     for _ in range(opt.refine_rounds + 1):
@@ -322,7 +396,10 @@ def synthesize_map(G1: Plant, targets: Sequence[Plant], W: control.TransferFunct
             break
         w = np.unique(np.concatenate([w, extra, np.array(extra) * 0.999, np.array(extra) * 1.001]))
         prob.set_grid(G1, targets, W, w)
-        theta, _ = prob.exchange(theta, opt)
+        theta, tau_star = prob.exchange(theta, opt)
+        if opt.tiebreak == "l2":
+            theta = prob.tiebreak(theta, tau_star, opt)
     num, den = st.polys(theta)
     return TransferMap(num, den, st, float(norms.max()), grid_max, k, len(targets),
+                       float(np.sqrt(tau_star)), prob.band_mean(theta, opt.tiebreak_band),
                        pade if has_delay else "none", theta)
