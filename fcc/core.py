@@ -1,0 +1,217 @@
+"""The companion computer's logic as a clock-free core (thesis Appendix A, FCC).
+
+It forwards its own body's mocap poses to the FCU (as VISION_POSITION_ESTIMATE, rate
+limited to ``vision_rate_hz``), executes GCS commands (arm, take off, go to, hold, land,
+fly a set-point table), streams position set-points in OFFBOARD at ``setpoint_rate_hz``,
+and watches the GCS: without a GCS message for ``gcs_timeout`` it holds where it is, after
+``gcs_land_timeout`` it lands, and when the GCS comes back it takes commands again.
+
+The shell (``fcc.process``, MAVSDK + Zenoh) calls ``on_mocap``, ``on_command``,
+``on_fcu`` as messages arrive and ``step(t)`` regularly, and executes the returned
+:class:`Action` list. Everything it sent is kept for the status and the log.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from fcc.setpoint_table import SetpointTable
+
+
+@dataclass(frozen=True)
+class FccConfig:
+    vehicle: str
+    body: str
+    vision_rate_hz: float = 100.0
+    setpoint_rate_hz: float = 20.0
+    gcs_timeout: float = 1.0  # s without GCS messages -> hold
+    gcs_land_timeout: float = 10.0  # s without GCS messages -> land
+    takeoff_altitude: float = 2.0
+
+
+@dataclass(frozen=True)
+class Action:
+    """What the shell must do: ``kind`` in arm, disarm, takeoff, land, hold, offboard,
+    setpoint, vision; ``args`` its arguments."""
+
+    kind: str
+    args: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class FcuDigest:
+    """What the FCC knows of the FCU from telemetry."""
+
+    armed: bool = False
+    in_air: bool = False
+    mode: str = "UNKNOWN"
+    position: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
+    yaw: float = 0.0
+    t: float = -math.inf
+
+
+COMMANDS = ("heartbeat", "arm", "disarm", "takeoff", "goto", "hold", "land", "table")
+
+
+class CommandError(ValueError):
+    """A GCS command that the FCC refuses (unknown, malformed, non-finite)."""
+
+
+class FccCore:
+    def __init__(self, config: FccConfig):
+        self.config = config
+        self.fcu = FcuDigest()
+        self.state = "idle"  # idle | hold | goto | table | landing | gcs_lost_hold | gcs_lost_land
+        self.target = np.full(3, math.nan)
+        self.yaw = 0.0
+        self.table: SetpointTable | None = None
+        self.last_gcs = -math.inf
+        self.gcs_lost = False
+        self.events: deque[str] = deque(maxlen=256)
+        self.sent: deque[dict] = deque(maxlen=4096)  # applied set-points (t, j, k, position)
+        self._latest_pose: tuple[float, np.ndarray, np.ndarray] | None = None
+        self._last_vision_sent = -math.inf
+        self._next_setpoint = -math.inf
+        self._pending: list[Action] = []
+        self.rejected_commands = 0
+
+    # ---- inputs ---------------------------------------------------------------------
+    def on_mocap(self, t: float, capture_time: float, position: np.ndarray,
+                 quaternion: np.ndarray, valid: bool = True) -> None:
+        if valid and np.all(np.isfinite(position)) and np.all(np.isfinite(quaternion)):
+            self._latest_pose = (capture_time, np.asarray(position, float),
+                                 np.asarray(quaternion, float))
+
+    def on_fcu(self, t: float, digest: FcuDigest) -> None:
+        self.fcu = digest
+
+    def on_command(self, t: float, cmd: dict[str, Any]) -> None:
+        """A GCS command (a dict with ``cmd`` and its fields). Raises CommandError."""
+        self.last_gcs = t
+        if self.gcs_lost:
+            self.gcs_lost = False
+            self.events.append(f"{t:.2f} GCS back: taking commands again")
+        kind = cmd.get("cmd")
+        if kind not in COMMANDS:
+            self.rejected_commands += 1
+            raise CommandError(f"unknown command {kind!r} (known: {', '.join(COMMANDS)})")
+        try:
+            getattr(self, f"_cmd_{kind}")(t, cmd)
+        except (KeyError, TypeError, ValueError) as exc:
+            self.rejected_commands += 1
+            raise CommandError(f"command {kind!r} refused: {exc}") from exc
+
+    # ---- commands -------------------------------------------------------------------
+    def _cmd_heartbeat(self, t, cmd) -> None:
+        pass
+
+    def _cmd_arm(self, t, cmd) -> None:
+        self._pending.append(Action("arm"))
+
+    def _cmd_disarm(self, t, cmd) -> None:
+        self._pending.append(Action("disarm"))
+
+    def _cmd_takeoff(self, t, cmd) -> None:
+        alt = float(cmd.get("altitude", self.config.takeoff_altitude))
+        if not (0.2 <= alt <= 10.0):
+            raise ValueError(f"altitude = {alt}, must be in [0.2, 10] m")
+        self._pending.append(Action("takeoff", {"altitude": alt}))
+        self.state = "idle"
+
+    def _cmd_goto(self, t, cmd) -> None:
+        target = np.array(cmd["position"], dtype=float)
+        if target.shape != (3,) or not np.all(np.isfinite(target)):
+            raise ValueError(f"position = {cmd['position']!r}, must be 3 finite NED numbers")
+        self.target = target
+        self.yaw = float(cmd.get("yaw", self.yaw))
+        self._start_streaming("goto")
+
+    def _cmd_hold(self, t, cmd) -> None:
+        self.target = self._here()
+        self._start_streaming("hold")
+
+    def _cmd_land(self, t, cmd) -> None:
+        self.state = "landing"
+        self._pending.append(Action("land"))
+
+    def _cmd_table(self, t, cmd) -> None:
+        table = SetpointTable(
+            t_ilc=float(cmd["t_ilc"]), U=np.asarray(cmd["U"], dtype=float),
+            start=float(cmd["start"]), interpolation=cmd.get("interpolation", "zoh"),
+            hold_down=float(cmd.get("hold_down", -self.config.takeoff_altitude)),
+            yaw=float(cmd.get("yaw", 0.0)), iteration=int(cmd.get("iteration", 0)))
+        self.table = table
+        self.yaw = table.yaw
+        self._start_streaming("table")
+        self.events.append(f"{t:.2f} table j={table.iteration}: {table.n} samples at "
+                           f"{table.t_ilc:g} s from t={table.start:.2f}")
+
+    def _start_streaming(self, state: str) -> None:
+        if self.state not in ("hold", "goto", "table", "gcs_lost_hold"):
+            self._next_setpoint = -math.inf
+            self._pending.append(Action("offboard"))  # after the first set-points
+        self.state = state
+
+    def _here(self) -> np.ndarray:
+        if self._latest_pose is not None:
+            return self._latest_pose[1].copy()
+        return self.fcu.position.copy()
+
+    # ---- the tick -------------------------------------------------------------------
+    def step(self, t: float) -> list[Action]:
+        actions: list[Action] = []
+        self._watch_gcs(t, actions)
+        # vision forwarding, rate-limited
+        if self._latest_pose is not None and \
+                t - self._last_vision_sent >= 1.0 / self.config.vision_rate_hz - 1e-9:
+            tc, p, q = self._latest_pose
+            actions.append(Action("vision", {"capture_time": tc, "position": p, "quaternion": q}))
+            self._last_vision_sent = t
+        # set-point streaming
+        if self.state in ("hold", "goto", "table", "gcs_lost_hold") and t >= self._next_setpoint:
+            period = 1.0 / self.config.setpoint_rate_hz
+            late = t - self._next_setpoint > period  # a new stream, or the shell stalled
+            self._next_setpoint = t + period if late else self._next_setpoint + period
+            sp, j, k = self._setpoint(t)
+            actions.append(Action("setpoint", {"position": sp, "yaw": self.yaw}))
+            self.sent.append({"t": t, "j": j, "k": k, "position": sp})
+        actions.extend(self._pending)  # offboard after the first set-point of a stream
+        self._pending.clear()
+        return actions
+
+    def _setpoint(self, t: float) -> tuple[np.ndarray, int, int]:
+        if self.state == "table" and self.table is not None:
+            return self.table.value(t), self.table.iteration, self.table.index(t)
+        return self.target.copy(), -1, -1
+
+    def _watch_gcs(self, t: float, actions: list[Action]) -> None:
+        silent = t - self.last_gcs
+        if self.last_gcs == -math.inf:
+            return  # no GCS seen yet: nothing to lose
+        if silent > self.config.gcs_timeout and not self.gcs_lost:
+            self.gcs_lost = True
+            if self.fcu.in_air:
+                self.target = self._here()
+                self.state = "gcs_lost_hold"
+                self._next_setpoint = -math.inf
+                self.events.append(f"{t:.2f} GCS lost: holding")
+        if self.gcs_lost and self.state == "gcs_lost_hold" and \
+                silent > self.config.gcs_land_timeout:
+            self.state = "gcs_lost_land"
+            actions.append(Action("land"))
+            self.events.append(f"{t:.2f} GCS lost for {silent:.1f} s: landing")
+
+    def status(self) -> dict[str, Any]:
+        last = self.sent[-1] if self.sent else None
+        return {
+            "vehicle": self.config.vehicle, "state": self.state, "gcs_lost": self.gcs_lost,
+            "fcu_mode": self.fcu.mode, "armed": self.fcu.armed, "in_air": self.fcu.in_air,
+            "table_iteration": self.table.iteration if self.table else None,
+            "last_setpoint": None if last is None else [float(v) for v in last["position"]],
+            "rejected_commands": self.rejected_commands,
+        }

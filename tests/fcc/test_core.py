@@ -1,0 +1,99 @@
+"""FCC core: set-point tables, command handling, streaming rates, GCS-loss behaviour."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fcc.core import CommandError, FccConfig, FccCore, FcuDigest
+from fcc.setpoint_table import SetpointTable
+
+
+def test_table_zoh_and_linear():
+    U = np.array([[0.0, 0.0], [1.0, 2.0], [2.0, 4.0]])
+    zoh = SetpointTable(0.05, U, start=10.0)
+    assert zoh.value(9.0) == pytest.approx([0, 0, -2.0])
+    assert zoh.value(10.049) == pytest.approx([0, 0, -2.0])
+    assert zoh.value(10.05) == pytest.approx([1, 2, -2.0])
+    assert zoh.value(11.0) == pytest.approx([2, 4, -2.0])  # holds the last value
+    lin = SetpointTable(0.05, U, start=10.0, interpolation="linear")
+    assert lin.value(10.025) == pytest.approx([0.5, 1.0, -2.0])
+    assert zoh.index(10.07) == 1 and zoh.duration == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="NaN"):
+        SetpointTable(0.05, np.array([[np.nan, 0.0]]))
+    with pytest.raises(ValueError, match="shape"):
+        SetpointTable(0.05, np.zeros((3, 4)))
+
+
+def _core():
+    core = FccCore(FccConfig("antx", "antx"))
+    core.on_fcu(0.0, FcuDigest(armed=True, in_air=True, mode="OFFBOARD",
+                               position=np.array([0.0, 0.0, -2.0])))
+    return core
+
+
+def _run(core, t0, t1, dt=0.01, gcs=True):
+    out = []
+    t = t0
+    while t < t1 - 1e-9:
+        if gcs and int(t / 0.1) != int((t - dt) / 0.1):
+            core.on_command(t, {"cmd": "heartbeat"})
+        core.on_mocap(t, t, np.array([0.0, 0.0, -2.0]), np.array([1.0, 0, 0, 0]))
+        out.extend((t, a) for a in core.step(t))
+        t += dt
+    return out
+
+
+def test_vision_forwarded_at_100hz_and_setpoints_streamed_at_20hz():
+    core = _core()
+    core.on_command(0.0, {"cmd": "goto", "position": [1.0, 0.0, -2.0]})
+    actions = _run(core, 0.0, 2.0, dt=0.0025)
+    kinds = [a.kind for _, a in actions]
+    assert kinds.count("vision") == pytest.approx(200, abs=2)
+    assert kinds.count("setpoint") == pytest.approx(40, abs=1)
+    # OFFBOARD is requested once, after the first set-point of the stream
+    assert kinds.count("offboard") == 1 and kinds.index("setpoint") < kinds.index("offboard")
+
+
+def test_table_playback_records_what_was_sent():
+    core = _core()
+    U = np.column_stack([np.linspace(0, 1, 21), np.zeros(21)])
+    core.on_command(0.0, {"cmd": "table", "t_ilc": 0.05, "U": U.tolist(), "start": 0.5,
+                          "iteration": 3})
+    _run(core, 0.0, 2.0)
+    table_sent = [s for s in core.sent if s["j"] == 3]
+    assert len(table_sent) == pytest.approx(40, abs=1)
+    for s in table_sent:
+        assert s["position"][0] == pytest.approx(U[s["k"], 0])
+
+
+@pytest.mark.parametrize(
+    ("cmd", "message"),
+    [
+        ({"cmd": "fly"}, "unknown command 'fly'"),
+        ({"cmd": "goto", "position": [1.0, math.nan, -2.0]}, "3 finite NED numbers"),
+        ({"cmd": "goto"}, "refused"),
+        ({"cmd": "takeoff", "altitude": 50.0}, r"must be in \[0.2, 10\]"),
+        ({"cmd": "table", "t_ilc": -1, "U": [[0, 0]], "start": 0}, "t_ilc"),
+    ],
+)
+def test_bad_commands_are_refused_with_a_reason(cmd, message):
+    core = _core()
+    with pytest.raises(CommandError, match=message):
+        core.on_command(0.0, cmd)
+    assert core.rejected_commands == 1
+
+
+def test_gcs_loss_holds_then_lands_and_recovers():
+    core = _core()
+    core.on_command(0.0, {"cmd": "goto", "position": [1.0, 0.0, -2.0]})
+    actions = _run(core, 0.0, 12.0, gcs=False)
+    assert core.gcs_lost
+    hold_t = next(t for t, a in actions if a.kind == "setpoint" and
+                  a.args["position"][0] == pytest.approx(0.0))
+    assert hold_t == pytest.approx(1.0, abs=0.06)  # gcs_timeout
+    land_t = next(t for t, a in actions if a.kind == "land")
+    assert land_t == pytest.approx(10.0, abs=0.02)  # gcs_land_timeout
+    core.on_command(12.0, {"cmd": "heartbeat"})
+    assert not core.gcs_lost
+    assert any("GCS back" in e for e in core.events)
