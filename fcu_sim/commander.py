@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fcu_sim.control.position import TrajectorySetpoint
+from fcu_sim.geofence import Geofence
 from fcu_sim.params import ParamStore
 from fcu_sim.physics.rotation import euler_to_quat
 
@@ -97,8 +98,9 @@ class Commander:
     Z_BRAKE_ACC = 0.7  # m/s²: vertical braking of the auto set-point (smooth take-off)
 
     def __init__(self, params: ParamStore, outer_hz: float = 100.0,
-                 home: np.ndarray | None = None):
+                 home: np.ndarray | None = None, geofence: Geofence | None = None):
         self.params = params
+        self.geofence = geofence  # None: no fence (the in-process default)
         self.outer_hz = outer_hz  # the rate at which the autopilot calls update()
         self.armed = False
         self.user_mode = NavState.AUTO_LOITER
@@ -178,6 +180,10 @@ class Commander:
         if needs_pos and (est is None or not est.position_valid):
             self.say(f"Switching to {mode.name} denied: no local position", 3)
             return False, "no local position"
+        if mode in (NavState.OFFBOARD, NavState.POSCTL) and self.geofence_breached and \
+                self.armed:
+            self.say(f"Switching to {mode.name} denied: outside the geofence", 3)
+            return False, "outside the geofence"
         if mode == NavState.OFFBOARD:
             reason = self._offboard_refusal(t)
             if reason:
@@ -257,6 +263,10 @@ class Commander:
     # ---- internals ------------------------------------------------------------------
     def _position(self) -> np.ndarray:
         return self._est.position if self._est is not None else self.home
+
+    def prearm_failure(self, t: float) -> str:
+        """Why arming would be refused now ("" if it would not)."""
+        return self._prearm_failure(t)
 
     def _prearm_failure(self, t: float) -> str:
         est = self._est
@@ -428,6 +438,8 @@ class Commander:
             self._enter(NavState.DESCEND, t)
             self.landed_state = LandedState.LANDING
             return
+        if self.geofence is not None and self._geofence(t, est, flying):
+            return
         # offboard loss: COM_OF_LOSS_T then COM_OBL_RC_ACT
         if self.nav_state == NavState.OFFBOARD and \
                 t - self.offboard_sp_time > self.params["COM_OF_LOSS_T"]:
@@ -449,6 +461,34 @@ class Commander:
             self._failsafe_hold_until = math.inf
             self.say("Failsafe: landing", 2)
             self._enter(NavState.AUTO_LAND, t)
+
+
+    def _geofence(self, t: float, est: Estimate, flying: bool) -> bool:
+        """Breach of the arena box (estimated position, as PX4): ``GF_ACTION``. Returns True
+        when it acted this tick."""
+        inside = self.geofence.contains(est.position) or not est.position_valid
+        breached, self.geofence_breached = self.geofence_breached, not inside
+        if inside or breached or not flying:
+            return False
+        action = int(self.params["GF_ACTION"])
+        if action == 0:
+            return False
+        self.say("Geofence breached", 2 if action > 1 else 4)
+        if action == 1:
+            return False
+        self.failsafe = True
+        if action == 3:
+            self._enter(NavState.AUTO_RTL, t)
+        elif action == 4:
+            self.disarm(t, force=True, reason="geofence termination")
+        elif action == 5:
+            self.say("Failsafe: geofence, landing", 2)
+            self._enter(NavState.AUTO_LAND, t)
+        else:  # 2 hold; with no RC to take over, land after COM_FAIL_ACT_T
+            self.say("Failsafe: geofence, holding then landing", 2)
+            self._enter(NavState.AUTO_LOITER, t)
+            self._failsafe_hold_until = t + self.params["COM_FAIL_ACT_T"]
+        return True
 
 
 _AUTO_TRANSIENT = (NavState.AUTO_LAND, NavState.AUTO_TAKEOFF, NavState.AUTO_RTL,

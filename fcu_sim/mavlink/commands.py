@@ -1,0 +1,98 @@
+"""COMMAND_LONG / COMMAND_INT handling: PX4's answers (``px4-emulation.md`` §2-§4).
+
+:func:`run_command` returns ``(MAV_RESULT, extra messages)``; the endpoint sends the
+COMMAND_ACK first. Params arrive as a list of seven floats (for COMMAND_INT, x and y are
+already degrees and z metres).
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import common as mav
+
+from fcu_sim.commander import NavState
+
+FORCE_MAGIC = 21196  # param2 of COMPONENT_ARM_DISARM that forces it
+ACCEPTED = mav.MAV_RESULT_ACCEPTED
+TEMP_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
+DENIED = mav.MAV_RESULT_DENIED
+UNSUPPORTED = mav.MAV_RESULT_UNSUPPORTED
+
+
+def _ok(accepted: bool) -> int:
+    return ACCEPTED if accepted else TEMP_REJECTED
+
+
+def set_mode(ep, base_mode: float, main: float, sub: float, t: float) -> int:
+    """DO_SET_MODE / SET_MODE with PX4 custom modes (``main << 16 | sub << 24``)."""
+    if not math.isfinite(base_mode) or not int(base_mode) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        ep.sim.commander.say("Mode change denied: only PX4 custom modes are supported", 3)
+        return DENIED
+    if not (math.isfinite(main) and math.isfinite(sub)):
+        return DENIED
+    mode = NavState.from_main_sub(int(main), int(sub))
+    cmd = ep.sim.commander
+    if mode is None:
+        cmd.say(f"Mode change denied: unknown mode {int(main)}/{int(sub)}", 3)
+        return DENIED
+    if mode == NavState.AUTO_LAND:
+        return _ok(cmd.land(t)[0])
+    if mode == NavState.AUTO_TAKEOFF:
+        return _ok(cmd.takeoff(t)[0])
+    return _ok(cmd.set_mode(mode, t)[0])
+
+
+def run_command(ep, command: int, p: list[float], link: str, t: float, wall: float):
+    cmd = ep.sim.commander
+    if command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
+        force = math.isfinite(p[1]) and round(p[1]) == FORCE_MAGIC
+        if p[0] == 1.0:
+            return _ok(cmd.arm(t, force)[0]), []
+        if p[0] == 0.0:
+            return _ok(cmd.disarm(t, force, reason="" if not force else "forced")[0]), []
+        return DENIED, []
+    if command == mav.MAV_CMD_NAV_TAKEOFF:
+        height = math.nan
+        if math.isfinite(p[6]):
+            height = p[6] - ep.home_amsl()  # param7 is AMSL
+            if not 0.0 < height < 1000.0:
+                cmd.say(f"Takeoff denied: altitude {p[6]:.1f} m AMSL is not above home", 3)
+                return DENIED, []
+        return _ok(cmd.takeoff(t, height)[0]), []
+    if command == mav.MAV_CMD_NAV_LAND:
+        cmd.land(t)
+        return ACCEPTED, []  # PX4: always accepted
+    if command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+        return _ok(cmd.set_mode(NavState.AUTO_RTL, t)[0]), []
+    if command == mav.MAV_CMD_NAV_LOITER_UNLIM:
+        return _ok(cmd.set_mode(NavState.AUTO_LOITER, t)[0]), []
+    if command == mav.MAV_CMD_DO_SET_MODE:
+        return set_mode(ep, p[0], p[1], p[2], t), []
+    if command == mav.MAV_CMD_DO_REPOSITION:
+        target = ep.target_from_geodetic(p[4], p[5], p[6])
+        yaw = math.radians(p[3]) if math.isfinite(p[3]) else math.nan
+        ok, reason = cmd.reposition(t, target, yaw)
+        if not ok:
+            cmd.say(f"Reposition denied: {reason}", 3)
+        return _ok(ok), []
+    if command == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
+        msg_id, interval = p[0], p[1]
+        if not (math.isfinite(msg_id) and math.isfinite(interval)) or \
+                not ep.telemetry.known(int(msg_id)) or msg_id == 148:
+            return UNSUPPORTED, []
+        sched = ep.schedules[link]
+        return (ACCEPTED if sched.set_interval(int(msg_id), interval, t) else DENIED), []
+    if command == mav.MAV_CMD_GET_MESSAGE_INTERVAL:
+        if not math.isfinite(p[0]) or not ep.telemetry.known(int(p[0])):
+            return UNSUPPORTED, []
+        sched = ep.schedules[link]
+        msg = mav.MAVLink_message_interval_message(int(p[0]), sched.interval_us(int(p[0])))
+        return ACCEPTED, [(link, msg)]
+    if command == mav.MAV_CMD_REQUEST_MESSAGE:
+        if not math.isfinite(p[0]) or not ep.telemetry.known(int(p[0])):
+            return UNSUPPORTED, []
+        return ACCEPTED, ep.send_message_now(int(p[0]), link, t, wall)
+    if command == mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+        return ACCEPTED, ep.send_message_now(148, link, t, wall)
+    return UNSUPPORTED, []
