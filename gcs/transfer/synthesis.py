@@ -47,7 +47,8 @@ class SynthesisOptions:
     Attributes
     ----------
     w_min, w_max, n_grid : frequency grid, log-spaced [rad/s], plus w = 0.
-    starts : number of starts (1 = the least-squares fit only).
+    starts : number of starts (1 = the least-squares fit only); each is screened with a few
+        short exchange rounds, the two best are solved to convergence.
     seed : seed of the random starts.
     max_rounds : constraint-exchange rounds per start.
     n_add : grid points added per round (largest violating local maxima).
@@ -198,7 +199,7 @@ class _Problem:
         M = self.structure.response(theta, self.s)[0]
         return np.abs(self.A - self.B * M) ** 2
 
-    def solve_subset(self, theta0, tau0, ks, iw, bounds):
+    def solve_subset(self, theta0, tau0, ks, iw, bounds, maxiter=200):
         """SLSQP epigraph on the points (ks, iw); tau scaled by tau0."""
         st, s, A, B = self.structure, self.s[iw], self.A[iw], self.B[ks, iw]
         p = st.n_params
@@ -220,23 +221,25 @@ class _Problem:
         res = minimize(lambda x: x[p], x0, jac=lambda x: np.eye(p + 1)[p], method="SLSQP",
                        constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
                        bounds=[bounds] * p + [(0.0, None)],
-                       options={"maxiter": 200, "ftol": 1e-10})
+                       options={"maxiter": maxiter, "ftol": 1e-10})
         return np.clip(res.x[:p], *bounds)
 
-    def exchange(self, theta0, opt: SynthesisOptions):
+    def exchange(self, theta0, opt: SynthesisOptions, rounds: int | None = None,
+                 maxiter: int = 200):
         """Constraint-exchange solution from ``theta0``: (theta, grid max of |e|^2)."""
         theta = np.clip(np.asarray(theta0, dtype=float), *opt.theta_bounds)
         E = self.err2(theta)
         loc = _local_max(E)
-        # initial subset: the two largest local maxima of every model and the 20 worst points
-        cand = np.where(loc, E, -np.inf)
+        # initial subset: the two largest local maxima of every model whose peak is within a
+        # factor 4 (in |e|^2) of the worst, and the 20 worst points
+        cand = np.where(loc & (E >= 0.25 * E.max()), E, -np.inf)
         top = np.argsort(cand, axis=1)[:, -2:]
         active = {(k, i) for k in range(E.shape[0]) for i in top[k] if np.isfinite(cand[k, i])}
         active |= {tuple(divmod(int(j), E.shape[1])) for j in np.argsort(E, axis=None)[-20:]}
         best = (E.max(), theta)
-        for _ in range(opt.max_rounds):
+        for _ in range(opt.max_rounds if rounds is None else rounds):
             ks, iw = (np.array(v) for v in zip(*sorted(active), strict=True))
-            theta = self.solve_subset(theta, E.max(), ks, iw, opt.theta_bounds)
+            theta = self.solve_subset(theta, E.max(), ks, iw, opt.theta_bounds, maxiter)
             E = self.err2(theta)
             tau = E[ks, iw].max()
             if E.max() < best[0]:
@@ -373,7 +376,11 @@ def synthesize_map(G1: Plant, targets: Sequence[Plant], W: control.TransferFunct
             starts.append(theta_ls + rng.normal(0.0, 1.0, st.n_params))
         else:
             starts.append(rng.normal(0.0, 1.5, st.n_params))
-    sols = [prob.exchange(t0, opt) for t0 in starts[:max(opt.starts, 1 + (x0 is not None))]]
+    # multi-start: screen every start cheaply, then polish the two best
+    screen = [prob.exchange(t0, opt, rounds=3, maxiter=40)
+              for t0 in starts[:max(opt.starts, 1 + (x0 is not None))]]
+    screen.sort(key=lambda r: r[1])
+    sols = [prob.exchange(th, opt) for th, _ in screen[:2]]
     theta, tau_star = min(sols, key=lambda r: r[1])
     if opt.tiebreak == "l2":
         theta = prob.tiebreak(theta, tau_star, opt)
