@@ -186,6 +186,10 @@ class FccCore:
 
     def _setpoint(self, t: float) -> tuple[np.ndarray, int, int]:
         if self.state == "table" and self.table is not None:
+            if t < self.table.start:
+                # until the table starts, keep the hover set-point: the lifted model assumes
+                # the input before sample 0 is the one the vehicle settled on (Remark 54)
+                return self.target.copy(), self.table.iteration, -1
             return self.table.value(t), self.table.iteration, self.table.index(t)
         return self.target.copy(), -1, -1
 

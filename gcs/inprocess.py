@@ -39,6 +39,7 @@ class InProcessArena:
         self.body = body
         self._want_offboard = False
         self.gcs_alive = True  # the GCS heartbeats at 10 Hz while this is True
+        self.frames: list = []  # the mocap frames the GCS saw (it runs the cameras)
         self.sim.add_task(self.TICK, self._tick, "arena")
         self.sim.add_task(0.1, self._heartbeat, "gcs-heartbeat")
 
@@ -61,6 +62,7 @@ class InProcessArena:
         tr = sim.truth
         self.mocap.on_truth(self.body, TruthSample(t, tr.position, tr.quaternion))
         for frame in self.mocap.poll(t):
+            self.frames.append(frame)
             self.fcc.on_mocap(t, frame.capture_time, frame.position, frame.quaternion,
                               frame.tracking_valid)
         est = sim.estimate

@@ -57,14 +57,17 @@ def test_vision_forwarded_at_100hz_and_setpoints_streamed_at_20hz():
 
 def test_table_playback_records_what_was_sent():
     core = _core()
+    core.on_command(0.0, {"cmd": "goto", "position": [0.0, 0.0, -2.0]})
     U = np.column_stack([np.linspace(0, 1, 21), np.zeros(21)])
     core.on_command(0.0, {"cmd": "table", "t_ilc": 0.05, "U": U.tolist(), "start": 0.5,
                           "iteration": 3})
     _run(core, 0.0, 2.0)
-    table_sent = [s for s in core.sent if s["j"] == 3]
-    assert len(table_sent) == pytest.approx(40, abs=1)
+    table_sent = [s for s in core.sent if s["j"] == 3 and s["k"] >= 0]
+    assert len(table_sent) == pytest.approx(30, abs=1)  # from t = 0.5 s on
     for s in table_sent:
         assert s["position"][0] == pytest.approx(U[s["k"], 0])
+    before = [s for s in core.sent if s["j"] == 3 and s["k"] < 0]
+    assert all(np.allclose(s["position"], core.target) for s in before)  # hold until start
 
 
 @pytest.mark.parametrize(
