@@ -76,6 +76,5 @@ def fcu_sim(tmp_path, request):
     yield start
     codes = [s.stop() for s in started]
     for s, code in zip(started, codes, strict=True):
-        if code != 0:
-            print(s.log())
+        print(f"---- fcu-sim --instance {s.instance} log ----\n{s.log()}")  # shown on failure
         assert code == 0, f"fcu-sim --instance {s.instance} exited {code}"

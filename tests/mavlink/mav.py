@@ -22,6 +22,10 @@ class Client:
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=245,
                                                source_component=190, **kw)
         self.mav = self.conn.mav
+        # a 1 MiB receive buffer: a busy test process must not drop telemetry (and acks)
+        import socket
+
+        self.conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         hb = self.conn.wait_heartbeat(timeout=20)
         assert hb is not None, "no heartbeat from fcu-sim"
         self.sysid = self.conn.target_system
@@ -46,10 +50,15 @@ class Client:
         while self.conn.recv_match(blocking=False) is not None:
             pass
 
-    def command(self, command: int, *params: float, timeout: float = 5.0):
+    def command(self, command: int, *params: float, timeout: float = 1.5, tries: int = 3):
+        """COMMAND_LONG with retries (as MAVSDK: the confirmation field counts them)."""
         p = list(params) + [0.0] * (7 - len(params))
-        self.mav.command_long_send(self.sysid, 1, command, 0, *p)
-        return self.recv("COMMAND_ACK", timeout, cond=lambda m: m.command == command)
+        for k in range(tries):
+            self.mav.command_long_send(self.sysid, 1, command, k, *p)
+            ack = self.recv("COMMAND_ACK", timeout, cond=lambda m: m.command == command)
+            if ack is not None:
+                return ack
+        return None
 
     def set_mode(self, main: int, sub: int = 0):
         return self.command(176, 1, main, sub)
@@ -85,3 +94,87 @@ HOLD = (4 << 16) | (3 << 24)
 LAND = (4 << 16) | (6 << 24)
 RTL = (4 << 16) | (5 << 24)
 TAKEOFF = (4 << 16) | (2 << 24)
+
+
+class Streamer:
+    """Sends ``self.send_fn()`` at ``rate_hz`` wall from a thread (an offboard stream)."""
+
+    def __init__(self, fn, rate_hz: float = 20.0):
+        import threading
+
+        self.fn = fn
+        self.period = 1.0 / rate_hz
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self._stop.is_set():
+            self.fn()
+            self._stop.wait(self.period)
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join(2.0)
+
+
+def take_off(c: Client, altitude: float = 2.0, timeout: float = 30.0):
+    """Arm, NAV_TAKEOFF to ``altitude`` (param7 AMSL from HOME_POSITION), wait for Hold."""
+    home = c.recv("HOME_POSITION", 10.0)
+    assert home is not None
+    prearm = 1 << 28  # MAV_SYS_STATUS_PREARM_CHECK: armable
+    assert c.wait(lambda m: m.onboard_control_sensors_health & prearm, 10.0, "SYS_STATUS")
+    ack = c.command(400, 1)
+    assert ack is not None and ack.result == 0, ack
+    ack = c.command(22, NAN, NAN, NAN, NAN, NAN, NAN, home.altitude * 1e-3 + altitude)
+    assert ack is not None and ack.result == 0, ack
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        hb = c.recv("HEARTBEAT", 2.0)
+        p = c.local_position()
+        if hb is not None and hb.custom_mode == HOLD and p and abs(p[2] + altitude) < 0.05:
+            return
+    raise AssertionError("take-off did not complete")
+
+
+def hold_stream(c: Client, target):
+    """A 20 Hz stream of LOCAL_NED position set-points to ``target`` (a mutable list)."""
+    mask = 0b110111111000  # position only (3576), yaw / yaw rate ignored
+    return Streamer(lambda: c.position_target(mask, p=tuple(target)))
+
+
+class TimeTracker:
+    """Reads messages in order and remembers the newest sim time (``time_boot_ms``) seen,
+    so that an event (a STATUSTEXT, a mode in a HEARTBEAT) gets a sim timestamp with the
+    resolution of the 100 Hz ATTITUDE stream."""
+
+    def __init__(self, c: Client):
+        self.c = c
+        self.t = 0.0
+
+    def next(self, timeout: float = 1.0):
+        m = self.c.conn.recv_match(blocking=True, timeout=timeout)
+        if m is not None and hasattr(m, "time_boot_ms"):
+            self.t = max(self.t, m.time_boot_ms * 1e-3)
+        return m
+
+    def until(self, pred, timeout: float):
+        """First message with ``pred(m)`` -> (message, sim time), or (None, None)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            m = self.next(0.2)
+            if m is not None and pred(m):
+                return m, self.t
+        return None, None
+
+    def now(self, timeout: float = 2.0) -> float:
+        self.c.drain()
+        self.until(lambda m: m.get_type() == "ATTITUDE", timeout)
+        return self.t
+
+
+def statustext(m) -> str:
+    if m is None or m.get_type() != "STATUSTEXT":
+        return ""
+    t = m.text
+    return t.decode(errors="replace") if isinstance(t, bytes) else str(t)
