@@ -27,6 +27,7 @@ from fcu_sim.params import ParamError
 
 STATUSTEXT_LEN = 50
 REFUSAL_TEXT_PERIOD = 1.0  # s: at most one STATUSTEXT per refusal reason per second
+PARAM_LIST_PERIOD = 0.5  # s: a flood of PARAM_REQUEST_LIST gets one answer per period
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,7 @@ class Endpoint:
         self.telemetry = TelemetryBuilder(sim, config.origin, config.instance)
         self.counters: Counter[str] = Counter()
         self._last_refusal_text: dict[str, float] = {}
+        self._last_param_list: dict[str, float] = {}
         self._text_id = 0
         self._vision_external = config.vision == "mavlink"
         if self._vision_external:
@@ -146,6 +148,10 @@ class Endpoint:
     def on_param_request_list(self, msg, link, t, wall):
         if not self._for_us(msg):
             return []
+        if t - self._last_param_list.get(link, -math.inf) < PARAM_LIST_PERIOD:
+            self.counters["param_list_flood"] += 1
+            return []
+        self._last_param_list[link] = t
         return [(link, self._param_value(n)) for n in self.sim.params.names]
 
     def on_param_request_read(self, msg, link, t, wall):

@@ -2,7 +2,9 @@
 optional signing, counters.
 
 As PX4 SITL (``px4-emulation.md`` §5): the link binds its own port and sends to a fixed
-destination until the first valid packet arrives, then replies to that sender's address.
+destination until the first valid packet arrives, then to that sender's address. After
+that only a HEARTBEAT (a client announcing itself) from another address moves the link,
+so that a stray or hostile sender of other messages cannot divert the telemetry.
 Nothing here raises on bad input: every frame is split (:mod:`.frames`), checked for its
 signature if the link requires signing (:mod:`.signing`) and decoded by pymavlink inside a
 ``try``; the outcome is counted.
@@ -87,8 +89,10 @@ class UdpLink:
                 continue
             self.counters["datagrams"] += 1
             msgs = self.decode(data)
-            if msgs and self.peer != addr:
+            if msgs and self.peer != addr and (
+                    self.peer is None or any(m.get_type() == "HEARTBEAT" for m in msgs)):
                 self.peer = addr
+                self.counters["peer_changes"] += 1
             out.extend(msgs)
         return out
 
