@@ -104,11 +104,18 @@ class MissionRunner:
 
     def __init__(self, mission: Mission, link: ArenaLink,
                  progress: Callable[[str], None] = print,
-                 on_trial: Callable[[Trial, RunResult], None] | None = None):
+                 on_trial: Callable[[Trial, RunResult], None] | None = None,
+                 flightlog=None):
         self.m = mission
         self.link = link
-        self.say = progress
         self.on_trial = on_trial
+        self.flightlog = flightlog
+        self._progress = progress
+
+    def say(self, text: str) -> None:
+        self._progress(text)
+        if self.flightlog is not None and math.isfinite(self.link.now()):
+            self.flightlog.event(self.link.now(), text.strip(), name="mission")
 
     # ---- phases ---------------------------------------------------------------------
     def take_off(self) -> None:
@@ -178,6 +185,8 @@ class MissionRunner:
             self.settle_at(start)
             self.say(f"[{self.link.now():7.2f} s] trial j = {j}: flying {N} set-points at "
                      f"{1 / lp.t_ilc:g} Hz ({lp.algorithm})")
+            if self.flightlog is not None:
+                self.flightlog.mark_iteration(self.link.now(), j, "start")
             trial = self.fly_trial(j, U, model)
             result.trials.append(trial)
             e0 = result.trials[0].e_pos
@@ -191,6 +200,9 @@ class MissionRunner:
                 self._check_table(U)
                 self.say(f"          offline update ({lp.algorithm}) took "
                          f"{1000 * trial.update_seconds:.1f} ms")
+            if self.flightlog is not None:
+                self.flightlog.mark_iteration(self.link.now(), j, "stop",
+                                              **learning_record(m, model, trial, U))
             if self.on_trial:
                 self.on_trial(trial, result)
         self.land()
@@ -211,6 +223,23 @@ class MissionRunner:
         self._wait(lambda: self.link.landed(), 30.0, "landing")
         self._wait(lambda: not self.link.armed(), 10.0, "auto-disarm")
         self.say(f"[{self.link.now():7.2f} s] landed and disarmed")
+
+
+def learning_record(m: Mission, model: LiftedModel, trial: Trial, U_next: np.ndarray) -> dict:
+    """Everything ``gcs learn`` needs to redo the update from the log (principle 5)."""
+    lp = m.learning
+    return {
+        "mission": m.name, "algorithm": lp.algorithm, "t_ilc": model.t_ilc,
+        "shift": model.shift, "delay_steps": model.delay_steps,
+        "markov": model.markov.tolist(),
+        "params": {"P0": lp.P0, "R": lp.R, "Q": lp.Q, "W_e": lp.W_e, "W_du": lp.W_du,
+                   "W_u": lp.W_u, "accel_max": lp.accel_max},
+        "t_start": trial.t_start, "U_j": trial.U.tolist(), "Y_j": trial.Y.tolist(),
+        "Y_d": trial.Y_d.tolist(), "e_pos": trial.e_pos,
+        "U_next": np.asarray(U_next).tolist(),
+        "update_seconds": None if math.isnan(trial.update_seconds) else trial.update_seconds,
+        "last": bool(trial.j + 1 >= lp.iterations),
+    }
 
 
 class InProcessLink:

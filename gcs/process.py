@@ -1,0 +1,207 @@
+"""The GCS node: the arena's cameras and the ground station, over real Zenoh.
+
+:class:`GcsNode` listens on Zenoh (``tcp/127.0.0.1:7447`` by default), subscribes to each
+vehicle's world truth, runs the mocap emulator on it and publishes the poses, heartbeats
+and commands the FCC, receives the FCC's status and set-points, and logs everything to the
+run's MCAP. :class:`ZenohLink` gives the mission runner the same :class:`ArenaLink` view
+of it that the in-process arena gives.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+
+from gcs.arena import Arena
+from gcs.flightlog import FlightLog
+from gcs.mocap import MocapEmulator, TruthSample
+from learnfly import messages as msg
+from learnfly.clock import SimClock
+from learnfly.payloads import PayloadError, decode, truth_key
+from learnfly.transport import DEFAULT_ENDPOINT, open_session
+
+log = logging.getLogger("gcs")
+
+
+class GcsNode:
+    """One vehicle's arena link: mocap out, commands out, status / set-points in."""
+
+    def __init__(self, arena: Arena, vehicle: str, speed: float = 1.0, seed: int = 0,
+                 listen: list[str] | None = None, flightlog: FlightLog | None = None,
+                 body: str | None = None, truth_name: str | None = None):
+        self.arena = arena
+        self.vehicle = vehicle
+        self.truth_name = truth_name or vehicle
+        self.body = body or next((b for b, v in arena.bodies.items() if v == vehicle), vehicle)
+        self.speed = speed
+        self.listen = listen or [DEFAULT_ENDPOINT]
+        self.clock = SimClock(speed)
+        self.mocap = MocapEmulator(arena.mocap, [self.body], seed=seed)
+        self.log = flightlog
+        self.frames: deque = deque(maxlen=200_000)
+        self.status: dict = {}
+        self.status_time = -math.inf
+        self.truth_count = 0
+        self.heartbeat = True
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._session = None
+        self._pub_mocap = None
+        self._pub_cmd = None
+
+    # ---- lifecycle ------------------------------------------------------------------
+    def start(self) -> GcsNode:
+        self._session = open_session(listen=self.listen)
+        s = self._session
+        self._subs = [
+            s.declare_subscriber(truth_key(self.truth_name), self._on_truth),
+            s.declare_subscriber(msg.status_key(self.vehicle), self._on_status),
+            s.declare_subscriber(msg.setpoint_key(self.vehicle), self._on_setpoint),
+        ]
+        self._pub_mocap = s.declare_publisher(msg.mocap_key(self.body))
+        self._pub_cmd = s.declare_publisher(msg.command_key(self.vehicle))
+        self._hb = threading.Thread(target=self._heartbeat_loop, name="gcs-heartbeat",
+                                    daemon=True)
+        self._hb.start()
+        log.info("zenoh: listening on %s; truth %s -> mocap %s", self.listen,
+                 truth_key(self.truth_name), msg.mocap_key(self.body))
+        return self
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._session is not None:
+            for sub in self._subs:
+                sub.undeclare()
+            self._session.close()
+            self._session = None
+
+    def wait_for_vehicle(self, timeout: float) -> bool:
+        """Wall seconds to wait until truth and FCC status both arrive."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if self.clock.started and self.status:
+                return True
+            time.sleep(0.05)
+        return False
+
+    # ---- callbacks ------------------------------------------------------------------
+    def _on_truth(self, sample) -> None:
+        try:
+            _, m = decode(bytes(sample.payload.to_bytes()))
+        except PayloadError as exc:
+            log.warning("bad truth message: %s", exc)
+            return
+        t = m["t"]
+        self.clock.observe(t)
+        self.truth_count += 1
+        p, q = np.array(m["position"]), np.array(m["quaternion"])
+        with self._lock:
+            self.mocap.on_truth(self.body, TruthSample(t, p, q))
+            frames = self.mocap.poll(t)
+            if self.log is not None:
+                self.log.log_truth(self.vehicle, t, p, q, m["velocity"], m["rates"],
+                                   flags=m["flags"])
+            for f in frames:
+                self.frames.append(f)
+                if self.log is not None:
+                    self.log.log_mocap(self.body, f.capture_time, f.position, f.quaternion,
+                                       f.tracking_valid, t_publish=t)
+        for f in frames:
+            self._pub_mocap.put(msg.encode_mocap(f.capture_time, f.position, f.quaternion,
+                                                 f.tracking_valid))
+
+    def _on_status(self, sample) -> None:
+        try:
+            m = msg.decode_json(bytes(sample.payload.to_bytes()))
+        except PayloadError as exc:
+            log.warning("bad status message: %s", exc)
+            return
+        with self._lock:
+            self.status = m
+            self.status_time = m.get("t", -math.inf)
+            if self.log is not None and m.get("t") is not None:
+                self.log.log_status(self.vehicle, m["t"], m)
+
+    def _on_setpoint(self, sample) -> None:
+        try:
+            m = msg.decode_json(bytes(sample.payload.to_bytes()))
+        except PayloadError:
+            return
+        if self.log is not None and m.get("t") is not None:
+            with self._lock:
+                self.log.log_setpoint(self.vehicle, m["t"], m.get("j", -1), m["position"],
+                                      k=m.get("k", -1))
+
+    def _heartbeat_loop(self) -> None:
+        while not self._stop.is_set():
+            if self.heartbeat and self.clock.started:
+                self.command({"cmd": "heartbeat"})
+            time.sleep(0.1 / max(self.speed, 1e-3))
+
+    # ---- API ------------------------------------------------------------------------
+    def command(self, cmd: dict) -> None:
+        t = self.clock.now()
+        self._pub_cmd.put(msg.encode_json(t if math.isfinite(t) else 0.0, cmd))
+        if self.log is not None and cmd.get("cmd") != "heartbeat" and math.isfinite(t):
+            with self._lock:
+                self.log.event(t, f"command {cmd.get('cmd')}", name="gcs")
+
+
+class ZenohLink:
+    """:class:`gcs.runner.ArenaLink` over a :class:`GcsNode`."""
+
+    def __init__(self, node: GcsNode):
+        self.node = node
+
+    def now(self) -> float:
+        return self.node.clock.now()
+
+    def command(self, cmd: dict) -> None:
+        self.node.command(cmd)
+
+    def advance(self, seconds: float) -> None:
+        if seconds <= 0:
+            return
+        end = self.now() + seconds
+        while self.now() < end:
+            time.sleep(min(0.01, max((end - self.now()) / self.node.speed, 0.0005)))
+
+    def frames_since(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
+        with self.node._lock:
+            sel = [f for f in self.node.frames if f.capture_time >= t0]
+        return (np.array([f.capture_time for f in sel]),
+                np.array([f.position for f in sel]).reshape(-1, 3))
+
+    def _status(self, key: str, default=None):
+        return self.node.status.get(key, default)
+
+    def flying(self) -> bool:
+        return bool(self._status("in_air", False))
+
+    def mode(self) -> str:
+        mode = self._status("fcu_mode", "UNKNOWN")
+        return {"HOLD": "AUTO_LOITER", "TAKEOFF": "AUTO_TAKEOFF", "LAND": "AUTO_LAND"}.get(
+            mode, mode)
+
+    def landed(self) -> bool:
+        return not self.flying()
+
+    def armed(self) -> bool:
+        return bool(self._status("armed", False))
+
+
+def run_dir_for(base: str | Path, mission: str) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    d = Path(base) / f"{mission}-{stamp}"
+    k = 1
+    while d.exists():
+        d = Path(base) / f"{mission}-{stamp}-{k}"
+        k += 1
+    d.mkdir(parents=True)
+    return d
