@@ -23,6 +23,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# one BLAS thread: predictable on a shared 2-core machine; the Monte Carlo uses processes
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import control  # noqa: E402
 import numpy as np  # noqa: E402
