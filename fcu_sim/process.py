@@ -18,6 +18,8 @@ import sys
 import time
 from dataclasses import dataclass, field
 
+from pymavlink.dialects.v20 import common as mav
+
 from fcu_sim.geofence import Geofence
 from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
@@ -28,6 +30,7 @@ log = logging.getLogger("fcu-sim")
 IO_PERIOD = 0.004  # s of sim time: link polling, telemetry, truth (250 Hz)
 MAX_CHUNK = 0.02  # s of sim time stepped between two looks at the wall clock
 SLIP_WALL = 0.25  # s: when the sim is this far behind real time, stop trying to catch up
+GRACE_WALL = 1.0  # s of wall after start in which falling behind is not reported
 HOST = "127.0.0.1"
 
 
@@ -86,6 +89,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "SIGINT/SIGTERM)")
     g.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="set a PX4 parameter at start (repeatable)")
+    g.add_argument("--setpoint-delay", default="0", metavar="S|vehicle",
+                   help="extra latency of offboard set-points before the commander sees them: "
+                        "seconds, or 'vehicle' for the vehicle file's setpoint_link.delay (the "
+                        "arena's transport chain the thesis' models include; gcs fly uses it)")
     g.add_argument("--vision", choices=("auto", "internal", "mavlink"), default="auto",
                    help="position source: the in-process camera model, external "
                         "VISION_POSITION_ESTIMATE/ODOMETRY, or auto (in-process until the "
@@ -173,7 +180,7 @@ class FcuSimProcess:
 
         a = self.args
         self.sim = Simulation.create(a.vehicle, a.profile, seed=a.seed, noise=not a.no_noise,
-                                     setpoint_delay=0.0)
+                                     setpoint_delay=_setpoint_delay(a))
         params = self.sim.params
         if not a.no_geofence:
             self.sim.commander.geofence = a.arena
@@ -208,7 +215,14 @@ class FcuSimProcess:
             self.publisher = self.zenoh.declare_publisher(key_expr)
             log.info("zenoh: publishing %s (listen %s, connect %s)", key_expr,
                      a.zenoh_listen, connect)
-        self.sim.run(IO_PERIOD)  # compiles the jitted physics before real time starts
+        # warm up before real time starts: the jitted physics and the loops' first calls
+        # compile, and pymavlink builds its packers, in the first ~0.1 s of sim time
+        self.sim.run(0.3)
+        warm = mav.MAVLink(None, self.sysid, 1)
+        for _, msg in self.endpoint.periodic(self.sim.t, time.time()):
+            msg.pack(warm)
+        for sched in self.endpoint.schedules.values():
+            sched.next_due = dict.fromkeys(sched.next_due, self.sim.t)
         self.sim.add_task(IO_PERIOD, self._io_tick, "mavlink")
 
     # ---- the 250 Hz I/O task (runs inside the sim, at sim instants) ---------------------
@@ -256,7 +270,9 @@ class FcuSimProcess:
             lag = pacer.lag(now, sim.t)
             if lag >= sim.dt:
                 sim.run(min(lag, MAX_CHUNK, end - sim.t))
-                if lag / a.speed > SLIP_WALL:
+                if lag / a.speed > SLIP_WALL and now - wall_start < GRACE_WALL:
+                    pacer.start(time.monotonic(), sim.t)  # start-up: re-anchor silently
+                elif lag / a.speed > SLIP_WALL:
                     lost = pacer.slip(time.monotonic(), sim.t)
                     if now - pacer.last_warning > 5.0:
                         pacer.last_warning = now
@@ -298,6 +314,23 @@ def _text(raw) -> str:
     if isinstance(raw, bytes | bytearray):
         return raw.decode("utf-8", errors="replace").rstrip("\x00")
     return str(raw)
+
+
+def _setpoint_delay(a: argparse.Namespace) -> float:
+    """--setpoint-delay: 'vehicle' = the vehicle file's setpoint_link.delay (the arena's
+    Wi-Fi/ROS/serial chain behind the identified models, eqs. 9.12-10.13), or seconds."""
+    if a.setpoint_delay == "vehicle":
+        from fcu_sim.vehicle import load_vehicle
+
+        return load_vehicle(a.vehicle, a.profile).setpoint_link.delay
+    try:
+        value = float(a.setpoint_delay)
+    except ValueError:
+        value = -1.0
+    if not 0.0 <= value <= 2.0:
+        raise ValueError(f"--setpoint-delay {a.setpoint_delay!r}: must be 'vehicle' or seconds "
+                         "in [0, 2]")
+    return value
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -243,6 +243,12 @@ class Endpoint:
 
     # -- offboard set-points (a valid one is a keep-alive in every mode)
     def _offboard(self, sp, reason: str, t: float) -> None:
+        if sp is not None and self.sim.setpoint_delay > 0:
+            # the arena's transport chain (Wi-Fi, ROS, serial) modelled by --setpoint-delay:
+            # the set-point reaches the commander that much later (checked on delivery)
+            self.sim.send(sp)
+            self.counters["setpoints_accepted"] += 1
+            return
         if sp is None or not self.sim.commander.offboard_setpoint(t, sp):
             self._refuse(t, "Set-point", reason or "invalid set-point")
             return
@@ -319,6 +325,25 @@ class Endpoint:
         self._vision(sample, reason, t)
         return []
 
+    def on_file_transfer_protocol(self, msg, link, t, wall):
+        """MAVLink FTP is not emulated: NAK every request with FileNotFound (10), so that
+        clients that try it first (MAVProxy's parameter download) fall back at once."""
+        if msg.target_system not in (0, self.cfg.sysid):
+            return []
+        req = bytes(msg.payload)
+        if len(req) < 12 or req[3] == 129:
+            return []
+        seq = (int.from_bytes(req[0:2], "little") + 1) & 0xFFFF
+        nak = bytearray(251)
+        nak[0:2] = seq.to_bytes(2, "little")
+        nak[2] = req[2]  # session
+        nak[3] = 129  # NAK
+        nak[4] = 1  # size
+        nak[5] = req[3]  # the request's opcode
+        nak[12] = 10  # MAV_FTP_ERR_FILENOTFOUND
+        return [(link, mav.MAVLink_file_transfer_protocol_message(
+            0, msg.get_srcSystem(), msg.get_srcComponent(), list(nak)))]
+
     def on_setup_signing(self, msg, link, t, wall):
         # never accept, forward or log a key sent over the air: keys come from --signing-key
         self.counters["setup_signing_ignored"] += 1
@@ -363,6 +388,7 @@ _HANDLERS = {
     "VISION_POSITION_ESTIMATE": Endpoint.on_vision_position_estimate,
     "ODOMETRY": Endpoint.on_odometry,
     "SETUP_SIGNING": Endpoint.on_setup_signing,
+    "FILE_TRANSFER_PROTOCOL": Endpoint.on_file_transfer_protocol,
 }
 
 __all__ = ["Endpoint", "EndpointConfig", "NavState"]
