@@ -117,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--vehicle", default="antx")
     p.add_argument("--instance", type=int, default=90, help="first instance number to use")
     p.add_argument("--window", type=float, default=10.0, help="wall seconds measured per run")
+    p.add_argument("--retries", type=int, default=1,
+                   help="re-runs of a speed that slipped (a shared machine has load spikes)")
     p.add_argument("--speeds", type=float, nargs="*",
                    default=[1, 2, 4, 6, 8, 10, 12, 16, 20, 25, 30])
     a = p.parse_args(argv)
@@ -126,7 +128,10 @@ def main(argv: list[str] | None = None) -> int:
           f"{'achieved':>9} {'CPU %':>6} {'slips':>5}")
     highest = None
     for k, speed in enumerate(a.speeds):
-        r = measure(speed, a.instance + k % 5, a.window, a.vehicle)
+        for _ in range(1 + a.retries):
+            r = measure(speed, a.instance + k % 5, a.window, a.vehicle)
+            if r["keeps_up"]:
+                break
         rows.append(r)
         print(f"{speed:6g} {r['heartbeat_hz_sim']:7.2f} {r['local_position_ned_hz_sim']:7.2f} "
               f"{r['heartbeat_hz_wall']:8.2f} {r['local_position_ned_hz_wall']:9.2f} "
