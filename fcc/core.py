@@ -177,6 +177,12 @@ class FccCore:
             period = 1.0 / self.config.setpoint_rate_hz
             late = t - self._next_setpoint > period  # a new stream, or the shell stalled
             self._next_setpoint = t + period if late else self._next_setpoint + period
+            if self.state == "table" and self.table is not None and t < self.table.end:
+                # on a table, send each sample when it starts: the stream sits on the table
+                # grid, so the applied U_j does not depend on the phase of the stream
+                tb = self.table
+                k_next = max(0, math.floor((t - tb.start) / tb.t_ilc + 1e-9) + 1)
+                self._next_setpoint = min(self._next_setpoint, tb.start + k_next * tb.t_ilc)
             sp, j, k = self._setpoint(t)
             actions.append(Action("setpoint", {"position": sp, "yaw": self.yaw}))
             self.sent.append({"t": t, "j": j, "k": k, "position": sp})
@@ -215,6 +221,7 @@ class FccCore:
         return {
             "vehicle": self.config.vehicle, "state": self.state, "gcs_lost": self.gcs_lost,
             "fcu_mode": self.fcu.mode, "armed": self.fcu.armed, "in_air": self.fcu.in_air,
+            "fcu_position": [float(v) for v in self.fcu.position],
             "table_iteration": self.table.iteration if self.table else None,
             "last_setpoint": None if last is None else [float(v) for v in last["position"]],
             "rejected_commands": self.rejected_commands,

@@ -175,11 +175,11 @@ class FccProcess:
         except Exception:  # no telemetry yet
             return
         p = pv.position
-        self.core.on_fcu(t, FcuDigest(armed=bool(armed), in_air=bool(in_air),
-                                      mode=str(mode).rsplit(".", 1)[-1],
+        mode_name = getattr(mode, "name", str(mode))
+        self.core.on_fcu(t, FcuDigest(armed=bool(armed), in_air=bool(in_air), mode=mode_name,
                                       position=np.array([p.north_m, p.east_m, p.down_m]),
                                       t=t))
-        if str(mode).rsplit(".", 1)[-1] != "OFFBOARD":
+        if mode_name != "OFFBOARD":
             self.offboard_active = False
 
     def _execute(self, act: Action, action, offboard, mocap, PositionNedYaw,

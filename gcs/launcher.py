@@ -50,7 +50,7 @@ class Launcher:
     def start(self) -> Launcher:
         fcu = ["fcu_sim", "--vehicle", self.vehicle, "--instance", str(self.instance),
                "--speed", f"{self.speed:g}", "--seed", str(self.seed), "--vision", "mavlink",
-               "--zenoh-connect", self.zenoh, *self.fcu_extra]
+               "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle", *self.fcu_extra]
         if self.profile:
             fcu += ["--profile", self.profile]
         self._spawn("fcu_sim", fcu)

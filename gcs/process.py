@@ -174,7 +174,11 @@ class ZenohLink:
 
     def frames_since(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
         with self.node._lock:
-            sel = [f for f in self.node.frames if f.capture_time >= t0]
+            frames = self.node.frames
+            k = len(frames)
+            while k > 0 and frames[k - 1].capture_time >= t0:
+                k -= 1
+            sel = [frames[i] for i in range(k, len(frames))]
         return (np.array([f.capture_time for f in sel]),
                 np.array([f.position for f in sel]).reshape(-1, 3))
 

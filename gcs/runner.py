@@ -122,9 +122,11 @@ class MissionRunner:
         link = self.link
         self.say(f"[{link.now():7.2f} s] arming, taking off to {self.m.takeoff_altitude:g} m")
         link.command({"cmd": "arm"})
-        link.advance(0.2)
-        if not link.armed():
-            raise MissionAbortedError("the vehicle did not arm (see the FCU log: pre-arm checks)")
+        try:
+            self._wait(link.armed, 5.0, "arming")
+        except MissionAbortedError as exc:
+            raise MissionAbortedError("the vehicle did not arm (see the FCU log: pre-arm "
+                                      "checks)") from exc
         link.command({"cmd": "takeoff", "altitude": self.m.takeoff_altitude})
         self._wait(lambda: link.flying() and link.mode() == "AUTO_LOITER", 30.0, "take-off")
 
@@ -137,8 +139,9 @@ class MissionRunner:
         good_since = math.inf
         while link.now() < t_end:
             link.advance(0.05)
-            t, p = link.frames_since(link.now() - 0.06)
+            t, p = link.frames_since(link.now() - 0.5)
             if p.size == 0:
+                good_since = math.inf  # no fresh mocap: not settled
                 continue
             err = float(np.linalg.norm(p[-1, :2] - point[:2]))
             good_since = min(good_since, link.now()) if err < self.m.settle_tolerance \

@@ -1,7 +1,9 @@
 """Sim time seen from a process that does not own it (the FCC, the GCS).
 
 The FCU simulator owns sim time and stamps every message with it; a client keeps the
-newest stamp and extrapolates with ``speed`` x the wall time since it arrived.
+newest stamp and extrapolates with ``speed`` x the wall time since it arrived, for at most
+``max_extrapolation`` wall seconds (if the stamps stop, the simulation has stopped, and so
+does its time). ``now()`` never goes backwards.
 """
 
 from __future__ import annotations
@@ -12,26 +14,29 @@ import time
 
 
 class SimClock:
-    def __init__(self, speed: float):
+    def __init__(self, speed: float, max_extrapolation: float = 0.05):
         self.speed = speed
-        self._t = -math.inf
+        self.max_extrapolation = max_extrapolation
+        self._stamp = -math.inf
         self._wall = 0.0
+        self._last = -math.inf
         self._lock = threading.Lock()
 
     def observe(self, t_stamp: float) -> None:
-        """A message stamped ``t_stamp`` arrived now (older stamps never pull time back)."""
+        """A message stamped ``t_stamp`` arrived now (older stamps are ignored)."""
         with self._lock:
-            now = time.monotonic()
-            if self._t == -math.inf or t_stamp > self._t + (now - self._wall) * self.speed - 1e-3:
-                self._t, self._wall = t_stamp, now
+            if t_stamp > self._stamp:
+                self._stamp, self._wall = t_stamp, time.monotonic()
 
     def now(self) -> float:
         """Current sim time (-inf before the first message)."""
         with self._lock:
-            if self._t == -math.inf:
+            if self._stamp == -math.inf:
                 return -math.inf
-            return self._t + (time.monotonic() - self._wall) * self.speed
+            dt = min(time.monotonic() - self._wall, self.max_extrapolation)
+            self._last = max(self._last, self._stamp + dt * self.speed)
+            return self._last
 
     @property
     def started(self) -> bool:
-        return self._t > -math.inf
+        return self._stamp > -math.inf
