@@ -2,10 +2,11 @@
 whole Table 9.2 Monte Carlo.
 
 Model: eq. (9.12) with its 0.25 s delay at t_ILC = 0.05 s; Y_d the eight-shape eq. (9.13)
-(x, y), first update from U_0 = Y_d with a disturbance; acceleration bounds +-3 m/s^2, which
-are active at every N (checked and printed).  Times are medians of ``--repeats`` calls of
-``SmootherILC.update`` after construction (construction, i.e. factorisations and the
-Schur complement of the active-set method, is reported separately as ``setup_s``).
+(x, y), first update from U_0 = Y_d with a disturbance; acceleration bounds +-3 m/s^2 (about
+90 % of the rows at a bound: a hard case) and +-10 m/s^2; ``#bound`` counts rows at a bound.
+Times are medians of ``--repeats`` calls of ``SmootherILC.update`` after construction
+(construction, i.e. factorisations and the Schur complement of the active-set method, and
+the first update are reported together as ``setup_s``).
 ``update_s`` is a cold update (no remembered active set), ``warm_update_s`` one that starts
 from the previous update's active set (what consecutive ILC iterations do).
 
@@ -65,10 +66,13 @@ def time_update(N: int, n_axes: int, bounds, solver: str, repeats: int) -> dict:
         warm.append(time.perf_counter() - t0)
     viol = max(ax.violation(np.atleast_2d(step.U_next.T)[a]) for a, ax in
                enumerate(ilc.qilc.axes))
-    return {"N": N, "axes": n_axes, "mode": "unconstrained" if bounds is None else solver,
+    a_max = None if bounds is None else bounds.high
+    return {"N": N, "axes": n_axes, "a_max": a_max,
+            "mode": "unconstrained" if bounds is None else solver,
             "active": step.constrained, "solvers": list(step.solvers),
-            "n_active": int(sum(np.sum(np.abs(np.diff(np.atleast_2d(step.U_next.T)[a], 2))
-                                       >= 0.999 * 3.0 * 0.05**2) for a in range(n_axes))),
+            "n_active": 0 if bounds is None else int(sum(
+                np.sum(np.abs(np.diff(np.atleast_2d(step.U_next.T)[a], 2))
+                       >= 0.999 * a_max * 0.05**2) for a in range(n_axes))),
             "update_s": float(np.median(cold)), "warm_update_s": float(np.median(warm)),
             "setup_s": setup, "max_violation": viol}
 
@@ -80,23 +84,30 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--cvxpy-max-n", type=int, default=800,
                     help="largest N for the (slow) cvxpy solvers")
     ap.add_argument("--skip-mc", action="store_true", help="skip the Table 9.2 Monte Carlo")
+    ap.add_argument("--accel", type=float, nargs="+", default=[3.0, 10.0],
+                    help="acceleration bounds +-a [m/s^2] (3: ~90%% of rows active, 10: fewer)")
     args = ap.parse_args(argv)
-    bounds = AccelBounds(-3.0, 3.0)
     rows = []
-    print(f"{'N':>5} {'axes':>4} {'mode':>14} {'active':>6} {'#bound':>6} {'update [s]':>11} "
+    print(f"{'N':>5} {'axes':>4} {'a_max':>5} {'mode':>14} {'active':>6} {'#bound':>6} "
+          f"{'update [s]':>11} "
           f"{'warm [s]':>9} {'setup [s]':>10} {'viol':>8}  solvers")
     for N in args.sizes:
         for n_axes in (1, 2):
-            modes = [(None, "active_set"), (bounds, "active_set")]
-            if N <= args.cvxpy_max_n:
-                modes += [(bounds, "cvxpy")]
-            if N <= args.cvxpy_max_n // 2:
-                modes += [(bounds, "osqp")]
+            modes = [(None, "active_set")]
+            for a in args.accel:
+                bounds = AccelBounds(-a, a)
+                modes += [(bounds, "active_set")]
+                if N <= args.cvxpy_max_n and a == args.accel[0]:
+                    modes += [(bounds, "cvxpy")]
+                if N <= args.cvxpy_max_n // 2 and a == args.accel[0]:
+                    modes += [(bounds, "osqp")]
             for b, solver in modes:
                 r = time_update(N, n_axes, b, solver, 1 if solver != "active_set" else
                                 args.repeats)
                 rows.append(r)
-                print(f"{N:>5} {n_axes:>4} {r['mode']:>14} {r['active']!s:>6} {r['n_active']:>6} "
+                a_txt = "-" if b is None else f"{b.high:g}"
+                print(f"{N:>5} {n_axes:>4} {a_txt:>5} {r['mode']:>14} {r['active']!s:>6} "
+                      f"{r['n_active']:>6} "
                       f"{r['update_s']:11.4f} {r['warm_update_s']:9.4f} {r['setup_s']:10.3f} "
                       f"{r['max_violation']:8.1e}  "
                       f"{','.join(r['solvers'])}", flush=True)
