@@ -119,6 +119,8 @@ class Commander:
         self._armed_time = -math.inf
         self._landed_since = -math.inf
         self._low_thrust_since = -math.inf
+        self._vz_window = (-math.inf, 0.0)
+        self._vz_was_steady = False
         self._failsafe_hold_until = math.inf
         self._took_off = False
         self._last_thrust = 0.0
@@ -398,6 +400,8 @@ class Commander:
             self._took_off = True
         low_thrust = self._last_thrust < thr_min + 0.3 * (hover - thr_min)
         still = abs(est.velocity[2]) < 0.25 and np.linalg.norm(est.velocity[:2]) < 0.5
+        if self.nav_state == NavState.DESCEND and not est.velocity_valid:
+            still = self._vz_steady(t, float(est.velocity[2]))
         descending_mode = self.nav_state in (NavState.AUTO_LAND, NavState.DESCEND)
         # ground contact: low thrust, or no vertical motion although a descent is commanded
         if (low_thrust or descending_mode) and still:
@@ -410,6 +414,28 @@ class Commander:
                 self.say("Landing detected", 6)
         else:
             self._low_thrust_since = -math.inf
+
+    DESCEND_STEADY_DVZ = 0.03  # m/s: vz change over DESCEND_WINDOW below this = on the ground
+    DESCEND_WINDOW = 1.5  # s
+
+    def _vz_steady(self, t: float, vz: float) -> bool:
+        """Ground contact in an open-loop descent without a valid velocity: the
+        dead-reckoned vertical velocity is biased after the impact, but it stops changing.
+        In the air at 0.9 × hover thrust the vehicle keeps accelerating downwards (antx from
+        4 m: still 0.08 m/s² at touchdown, 0.12 m/s over the window), on the ground the
+        dead-reckoned vz drifts by ~0.01 m/s per s; so a change below
+        ``DESCEND_STEADY_DVZ`` over ``DESCEND_WINDOW`` means ground contact. (From much
+        higher, near the terminal speed, this would need a longer window.)"""
+        t0, vz0 = self._vz_window
+        if t - t0 > 2 * self.DESCEND_WINDOW:  # first call of this descent: open a window
+            self._vz_window = (t, vz)
+            self._vz_was_steady = False
+            return False
+        if t - t0 < self.DESCEND_WINDOW:
+            return self._vz_was_steady
+        self._vz_was_steady = abs(vz - vz0) < self.DESCEND_STEADY_DVZ
+        self._vz_window = (t, vz)
+        return self._vz_was_steady
 
     def _auto_disarm(self, t: float) -> None:
         p = self.params
