@@ -122,12 +122,13 @@ def _process_link(mission, seed: int, args, flog, run_dir: Path):
     from gcs.launcher import Launcher
     from gcs.process import GcsNode, ZenohLink
 
+    zenoh = f"tcp/127.0.0.1:{args.zenoh_port}"
     node = GcsNode(mission.arena, mission.vehicle, speed=args.speed, seed=seed + 1,
-                   flightlog=flog).start()
+                   flightlog=flog, listen=[zenoh]).start()
     launcher = None
     if args.spawn:
         launcher = Launcher(run_dir, mission.vehicle, mission.profile, args.speed, seed,
-                            args.instance).start()
+                            args.instance, zenoh=zenoh, fcu_extra=args.fcu_arg).start()
     wait = 60.0
     print(f"gcs fly: waiting for the vehicle (world truth and FCC status, up to {wait:.0f} s)")
     t0 = time.monotonic()
@@ -151,10 +152,11 @@ def _up(args: argparse.Namespace) -> int:
     arena = load_arena(args.arena)
     run_dir = run_dir_for("runs", f"up-{args.vehicle}")
     flog = FlightLog(run_dir, run_info={"vehicle": args.vehicle, "speed": args.speed}).open()
+    zenoh = f"tcp/127.0.0.1:{args.zenoh_port}"
     node = GcsNode(arena, args.vehicle, speed=args.speed, seed=args.seed + 1,
-                   flightlog=flog).start()
+                   flightlog=flog, listen=[zenoh]).start()
     launcher = Launcher(run_dir, args.vehicle, args.profile, args.speed, args.seed,
-                        args.instance).start()
+                        args.instance, zenoh=zenoh, fcu_extra=args.fcu_arg).start()
     print(f"gcs up: {args.vehicle} in {arena.name}; logs and MCAP in {run_dir}. MAVLink GCS "
           f"link on udp 14550 (QGroundControl, MAVProxy). Ctrl-C stops.")
     try:
@@ -209,6 +211,10 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--speed", type=float, default=1.0, help="sim time / wall time")
     fly.add_argument("--seed", type=int, default=None, help="override the mission's seed")
     fly.add_argument("--instance", type=int, default=0, help="fcu-sim instance (ports)")
+    fly.add_argument("--zenoh-port", type=int, default=7447,
+                     help="the GCS listens on tcp/127.0.0.1:PORT; fcu-sim and fcc connect")
+    fly.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
+                     help="extra fcu-sim argument with --spawn, e.g. --fcu-arg=--gcs-port=14551")
     fly.add_argument("--out", default=None, help="run directory (default runs/<mission>-<time>)")
     fly.set_defaults(fn=_fly)
     up = sub.add_parser("up", help="start fcu-sim, fcc and the GCS node for manual flights")
@@ -218,6 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--speed", type=float, default=1.0)
     up.add_argument("--seed", type=int, default=0)
     up.add_argument("--instance", type=int, default=0)
+    up.add_argument("--zenoh-port", type=int, default=7447)
+    up.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
+                    help="extra fcu-sim argument, e.g. --fcu-arg=--param=MPC_XY_P=1.2")
     up.set_defaults(fn=_up)
     learn = sub.add_parser("learn", help="recompute the next set-points from a run log")
     learn.add_argument("log", help="RUN.mcap")

@@ -3,6 +3,7 @@ each with its log in the run directory. The GCS itself runs in the calling proce
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import signal
@@ -50,13 +51,16 @@ class Launcher:
     def start(self) -> Launcher:
         fcu = ["fcu_sim", "--vehicle", self.vehicle, "--instance", str(self.instance),
                "--speed", f"{self.speed:g}", "--seed", str(self.seed), "--vision", "mavlink",
-               "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle", *self.fcu_extra]
+               "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle",
+               "--name", self.vehicle, *self.fcu_extra]
         if self.profile:
             fcu += ["--profile", self.profile]
         self._spawn("fcu_sim", fcu)
         self._spawn("fcc", ["fcc.process", "--vehicle", self.vehicle, "--fcu",
                             f"udpin://127.0.0.1:{14540 + self.instance}", "--zenoh-connect",
                             self.zenoh, "--speed", f"{self.speed:g}"])
+        (self.run_dir / "pids.json").write_text(json.dumps(
+            {c.name: c.proc.pid for c in self.children} | {"gcs": os.getpid()}))
         return self
 
     def check(self) -> None:
