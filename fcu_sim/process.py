@@ -206,12 +206,18 @@ class FcuSimProcess:
         self.endpoint = Endpoint(self.sim, cfg, {n: lk.kind for n, lk in self.links.items()})
         if not a.no_zenoh:
             from learnfly.payloads import truth_key
-            from learnfly.transport import open_session
+            from learnfly.transport import TransportError, open_session, session_config
 
             connect = a.zenoh_connect if a.zenoh_connect is not None else \
                 ["tcp/127.0.0.1:7447"] if not a.zenoh_listen else []
-            self.zenoh = open_session(listen=a.zenoh_listen, connect=connect)
+            session_config(listen=a.zenoh_listen, connect=connect)  # bad endpoints: exit 1
             key_expr = truth_key(self.name)
+            try:
+                self.zenoh = open_session(listen=a.zenoh_listen, connect=connect)
+            except TransportError as exc:  # nobody there: an autopilot still flies
+                log.warning("zenoh: %s; the world truth is not published", exc)
+                self.zenoh = None
+        if self.zenoh is not None:
             self.publisher = self.zenoh.declare_publisher(key_expr)
             log.info("zenoh: publishing %s (listen %s, connect %s)", key_expr,
                      a.zenoh_listen, connect)

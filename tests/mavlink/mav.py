@@ -178,3 +178,14 @@ def statustext(m) -> str:
         return ""
     t = m.text
     return t.decode(errors="replace") if isinstance(t, bytes) else str(t)
+
+
+def sim_time_of_arrival(c: Client, timeout: float = 5.0) -> float:
+    """Sim time at which the endpoint handles what was sent just before this call: a
+    TIMESYNC request behind it is answered with tc1 = the sim time of its handling (the
+    link takes every queued datagram in the same 4 ms tick, in order)."""
+    marker = int(time.monotonic_ns()) & 0x7FFFFFFFFFFF
+    c.mav.timesync_send(0, marker)
+    m = c.recv("TIMESYNC", timeout, cond=lambda m: m.ts1 == marker and m.tc1 != 0)
+    assert m is not None, "no TIMESYNC answer"
+    return m.tc1 * 1e-9

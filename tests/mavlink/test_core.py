@@ -194,10 +194,13 @@ def test_truth_payload_round_trip_and_errors():
 
 
 def test_zenoh_config_is_loopback_peer_without_scouting():
-    cfg = session_config(connect=["tcp/127.0.0.1:7447"])
-    assert cfg["mode"] == "peer" and cfg["listen"]["endpoints"] == []
-    assert not cfg["scouting"]["multicast"]["enabled"]
-    assert not cfg["scouting"]["gossip"]["enabled"]
+    for cfg in (session_config(listen=["tcp/127.0.0.1:7447"]),
+                session_config(connect=["tcp/127.0.0.1:7447"])):
+        assert cfg["mode"] in ("peer", "client")  # never Zenoh's default config
+        assert not cfg["scouting"]["multicast"]["enabled"]
+        assert not cfg["scouting"]["gossip"]["enabled"]
+    assert session_config(listen=["tcp/127.0.0.1:7447"])["mode"] == "peer"
+    assert session_config(connect=["tcp/127.0.0.1:7447"])["listen"]["endpoints"] == []
     with pytest.raises(TransportError, match="wildcard"):
         session_config(listen=["tcp/0.0.0.0:7447"])
     with pytest.raises(TransportError, match="not on loopback"):

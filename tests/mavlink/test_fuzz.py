@@ -18,8 +18,8 @@ from learnfly.transport import open_session
 from tests.mavlink.fuzz import Fuzzer
 from tests.mavlink.mav import OFFBOARD, Client, hold_stream, take_off
 
-INSTANCE = 41
-ZENOH = f"tcp/127.0.0.1:{7500 + INSTANCE}"
+INSTANCE = 25
+ZENOH = f"tcp/127.0.0.1:{7900 + INSTANCE}"
 N_FRAMES = 20_000
 SEED = 20261212
 
@@ -35,7 +35,7 @@ def test_fuzz_while_hovering_in_offboard(fcu_sim):
         with lock:
             truth.append((f["t"], np.array(f["position"])))
 
-    sub = session.declare_subscriber(truth_key("antx_41"), on_truth)
+    sub = session.declare_subscriber(truth_key(f"antx_{INSTANCE}"), on_truth)
     try:
         sim = fcu_sim(INSTANCE, "--speed", "2", "--seed", "9", "--zenoh-connect", ZENOH)
         c = Client(INSTANCE)

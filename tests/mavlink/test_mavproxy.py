@@ -17,7 +17,7 @@ import pytest
 
 pytest.importorskip("MAVProxy")
 
-INSTANCE = 61
+INSTANCE = 37
 GCS_PORT = 14700 + INSTANCE
 
 
@@ -52,7 +52,7 @@ def test_mavproxy_shows_mode_and_parameters(fcu_sim, tmp_path):
     threading.Thread(target=_reader, args=(proc.stdout, q), daemon=True).start()
     seen: list[str] = []
     try:
-        assert wait_line(q, "Detected vehicle 62:1", 30, seen), "".join(seen)
+        assert wait_line(q, f"Detected vehicle {INSTANCE + 1}:1", 30, seen), "".join(seen)
         assert wait_line(q, "Mode LOITER", 10, seen), "".join(seen)  # PX4 Hold
         line = wait_line(q, "Received", 40, seen)
         assert line and "parameters" in line, "".join(seen)

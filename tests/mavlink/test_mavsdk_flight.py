@@ -60,7 +60,7 @@ def test_mavsdk_connect_arm_takeoff_square_hold_land_and_param(fcu_sim):
     sim = fcu_sim(INSTANCE, "--speed", str(SPEED), "--seed", "3", "--no-zenoh")
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
-        mavsdk.add_any_connection(f"udpin://0.0.0.0:{14540 + INSTANCE}")
+        mavsdk.add_any_connection(f"udpin://127.0.0.1:{14540 + INSTANCE}")
         system = mavsdk.first_autopilot(20.0)
         assert system is not None, "MAVSDK found no autopilot"
         tel, action, off, param = Telemetry(system), Action(system), Offboard(system), \

@@ -24,6 +24,7 @@ from tests.mavlink.mav import (
     Streamer,
     TimeTracker,
     hold_stream,
+    sim_time_of_arrival,
     statustext,
     take_off,
 )
@@ -40,18 +41,18 @@ GROUPS = {
 YAWS = {"yaw": RATE_IGN, "yaw_rate": YAW_IGN, "both": 0, "neither": YAW_IGN | RATE_IGN}
 
 
-def echo_after(c: Client, send, mask_expected: int, timeout: float = 3.0):
-    """Stream ``send`` until the echo shows ``mask_expected``; return the echo."""
-    s = Streamer(send)
-    try:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            m = c.recv("POSITION_TARGET_LOCAL_NED", 1.0)
-            if m is not None and m.type_mask == mask_expected:
-                return m
-        return None
-    finally:
-        s.stop()
+def echo_after(c: Client, stream: Streamer, send, mask_expected: int, timeout: float = 3.0,
+               x: float | None = None):
+    """Make the (never interrupted) offboard ``stream`` send ``send``; wait until the
+    echo shows ``mask_expected`` (and position x = ``x`` if given) and return it."""
+    stream.fn = send
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        m = c.recv("POSITION_TARGET_LOCAL_NED", 1.0)
+        if m is not None and m.type_mask == mask_expected and (
+                x is None or abs(m.x - x) < 1e-6):
+            return m
+    return None
 
 
 @pytest.mark.timeout(150)
@@ -64,15 +65,18 @@ def test_type_mask_grid_body_ned_attitude_and_refusals(fcu_sim):
     time.sleep(0.3)
     ack = c.set_mode(6)
     assert ack.result == 0  # OFFBOARD accepted with a live stream
-    stream.stop()
+
+    def at_hover():
+        return c.position_target(3576, tuple(hover))
 
     p = (hover[0] + 0.05, hover[1] - 0.05, hover[2])
     v, a = (0.02, -0.02, 0.0), (0.03, 0.0, 0.0)
     for gname, gmask in GROUPS.items():
         for yname, ymask in YAWS.items():
             mask = gmask | ymask
-            m = echo_after(c, lambda mask=mask: c.position_target(mask, p, v, a, 0.1, 0.05),
-                           mask)
+            m = echo_after(c, stream, lambda mask=mask: c.position_target(mask, p, v, a, 0.1,
+                                                                          0.05), mask,
+                           x=None if gmask & P_IGN else p[0])
             assert m is not None, f"{gname}/{yname} (type_mask {mask}) not tracked"
             got_p, got_v = (m.x, m.y, m.z), (m.vx, m.vy, m.vz)
             got_a = (m.afx, m.afy, m.afz)
@@ -86,51 +90,48 @@ def test_type_mask_grid_body_ned_attitude_and_refusals(fcu_sim):
                 assert m.yaw == pytest.approx(0.1, abs=1e-6)
             if not ymask & RATE_IGN:
                 assert m.yaw_rate == pytest.approx(0.05, abs=1e-6)
-            # back to the hover point before the next combination
-            echo_after(c, lambda: c.position_target(3576, tuple(hover)), 3576, 2.0)
+            echo_after(c, stream, at_hover, 3576, 2.0, x=hover[0])  # back to hover first
 
     # BODY_NED velocity and acceleration: rotated by the current yaw into NED
-    yaw0 = c.latest("ATTITUDE").yaw
     for gname, gmask in (("velocity", P_IGN | A_IGN), ("acceleration", P_IGN | V_IGN)):
         mask = gmask | YAW_IGN | RATE_IGN
         body = (0.05, 0.0, 0.0)
-        m = echo_after(c, lambda mask=mask, body=body: c.position_target(
+        yaw0 = c.recv("ATTITUDE").yaw
+        m = echo_after(c, stream, lambda mask=mask, body=body: c.position_target(
             mask, (0, 0, 0), body, body, frame=8), mask)
         assert m is not None, f"BODY_NED {gname} not tracked"
         vec = (m.vx, m.vy) if gname == "velocity" else (m.afx, m.afy)
         np.testing.assert_allclose(vec, (0.05 * math.cos(yaw0), 0.05 * math.sin(yaw0)),
-                                   atol=2e-3)  # yaw moves by < 0.04 rad meanwhile
-        echo_after(c, lambda: c.position_target(3576, tuple(hover)), 3576, 2.0)
+                                   atol=5e-3)  # yaw moves by < 0.1 rad meanwhile
+        echo_after(c, stream, at_hover, 3576, 2.0)
 
     # BODY_NED with the vehicle yawed by 90°: forward is east
-    east = list(hover)
-    echo_after(c, lambda: c.position_target(2552, tuple(east), yaw=math.pi / 2), 2552, 2.0)
-    s = Streamer(lambda: c.position_target(2552, tuple(east), yaw=math.pi / 2))
+    echo_after(c, stream, lambda: c.position_target(2552, tuple(hover), yaw=math.pi / 2), 2552,
+               2.0)
     assert c.wait(lambda m: abs(m.yaw - math.pi / 2) < 0.05, 10.0, "ATTITUDE")
-    s.stop()
     start = c.local_position()
-    s = Streamer(lambda: c.position_target(P_IGN | A_IGN | YAW_IGN | RATE_IGN, (0, 0, 0),
-                                           (0.5, 0.0, 0.0), frame=8))
-    time.sleep(1.0)  # 3 s of sim time at 0.5 m/s forward
-    s.stop()
+    echo_after(c, stream, lambda: c.position_target(P_IGN | A_IGN | YAW_IGN | RATE_IGN,
+                                                    (0, 0, 0), (0.5, 0.0, 0.0), frame=8),
+               P_IGN | A_IGN | YAW_IGN | RATE_IGN)
+    time.sleep(1.0)  # ~3 s of sim time at 0.5 m/s forward
     end = c.local_position()
     assert end[1] - start[1] > 0.8 and abs(end[0] - start[0]) < 0.2, (start, end)
-    echo_after(c, lambda: c.position_target(3576, tuple(hover)), 3576, 3.0)
+    echo_after(c, stream, at_hover, 3576, 3.0)
 
     # invalid set-points: refused, counted, never applied
-    before = c.latest("POSITION_TARGET_LOCAL_NED")
+    before = c.latest("POSITION_TARGET_LOCAL_NED")  # the hover stream goes on meanwhile
     bad = [
         dict(mask=4095 & ~512),  # nothing set
-        dict(mask=3576, p=(NAN, 0.0, -2.0)),  # NaN in a field that is not ignored
-        dict(mask=3576, p=(math.inf, 0.0, -2.0)),
-        dict(mask=3576, p=(1e9, 0.0, -2.0)),  # out of range
+        dict(mask=3576, p=(NAN, 0.5, -1.5)),  # NaN in a field that is not ignored
+        dict(mask=3576, p=(math.inf, 0.5, -1.5)),
+        dict(mask=3576, p=(1e9, 0.5, -1.5)),  # out of range
         dict(mask=3576 | 512),  # force set-points
         dict(mask=3576, frame=7),  # LOCAL_OFFSET_NED
         dict(mask=3576, frame=8),  # BODY_NED position
     ]
     for b in bad:
         for _ in range(3):
-            c.position_target(b["mask"], b.get("p", (0.0, 0.0, -2.0)), frame=b.get("frame", 1))
+            c.position_target(b["mask"], b.get("p", (0.5, 0.5, -1.5)), frame=b.get("frame", 1))
     m, _ = TimeTracker(c).until(lambda m: "Set-point refused" in statustext(m), 5.0)
     assert m is not None
     after = c.latest("POSITION_TARGET_LOCAL_NED")
@@ -139,20 +140,17 @@ def test_type_mask_grid_body_ned_attitude_and_refusals(fcu_sim):
     # attitude + thrust (quaternion, hover thrust) and body rates
     hover_thr = 0.40  # antx MPC_THR_HOVER
     q = (math.cos(0.05), math.sin(0.05), 0.0, 0.0)  # roll 0.1 rad
-    s = Streamer(lambda: c.mav.set_attitude_target_send(0, c.sysid, 1, 0b111, q, 0, 0, 0,
-                                                        hover_thr))
+    stream.fn = lambda: c.mav.set_attitude_target_send(0, c.sysid, 1, 0b111, q, 0, 0, 0,
+                                                       hover_thr)
     assert c.wait(lambda m: abs(m.thrust - hover_thr) < 1e-6 and abs(m.q[1] - q[1]) < 1e-6,
                   3.0, "ATTITUDE_TARGET")
     assert c.wait(lambda m: abs(m.roll - 0.1) < 0.03, 3.0, "ATTITUDE")
-    s.stop()
-    s = Streamer(lambda: c.mav.set_attitude_target_send(0, c.sysid, 1, 0b10000000,
-                                                        (1, 0, 0, 0), 0.0, 0.0, 0.3, hover_thr))
+    stream.fn = lambda: c.mav.set_attitude_target_send(0, c.sysid, 1, 0b10000000,
+                                                       (1, 0, 0, 0), 0.0, 0.0, 0.3, hover_thr)
     assert c.wait(lambda m: abs(m.body_yaw_rate - 0.3) < 0.05, 3.0, "ATTITUDE_TARGET")
-    s.stop()
-    s = hold_stream(c, hover)
-    time.sleep(0.5)
-    assert c.custom_mode() == OFFBOARD
-    s.stop()
+    echo_after(c, stream, at_hover, 3576, 3.0)
+    assert c.custom_mode() == OFFBOARD  # the stream never lapsed
+    stream.stop()
     ack = c.command(21)  # NAV_LAND: always accepted
     assert ack.result == 0
     c.close()
@@ -205,17 +203,16 @@ def test_offboard_loss_holds_then_lands_at_px4_timings(fcu_sim):
     assert c.set_mode(6).result == 0
     s.stop()
     tt = TimeTracker(c)
-    for _ in range(10):  # the last set-points from here, each sent right after reading t
-        t_stop = tt.now()  # newest sim time seen: the set-point arrives at or after it
-        c.position_target(3576, tuple(hover))
-        time.sleep(0.03)
+    c.position_target(3576, tuple(hover))  # the last set-point ...
+    t_stop = sim_time_of_arrival(c)  # ... and the sim time at which it arrived
     m, t_hold = tt.until(lambda m: "offboard set-points lost" in statustext(m), 10.0)
     assert m is not None
     m, t_land = tt.until(lambda m: "Failsafe: landing" in statustext(m), 15.0)
     assert m is not None
     # COM_OF_LOSS_T = 1 s after the last set-point; COM_FAIL_ACT_T = 5 s of hold, no RC
-    # t_stop is at most ~30 ms of sim before the set-point's arrival; the loop runs at 100 Hz
-    assert 0.95 < t_hold - t_stop < 1.1, (t_stop, t_hold)
+    # loss declared on the first 100 Hz position-loop tick after COM_OF_LOSS_T; t_hold is
+    # the newest ATTITUDE time before the STATUSTEXT (10 ms resolution, may be earlier)
+    assert 0.985 <= t_hold - t_stop < 1.05, (t_stop, t_hold)
     assert t_land - t_hold == pytest.approx(5.0, abs=0.05)
     hb = c.heartbeat()
     assert hb.custom_mode == (4 << 16) | (6 << 24) and hb.system_status == 5  # CRITICAL

@@ -55,25 +55,25 @@ def test_bad_arguments_exit_2_with_a_message(args, message):
     (("--zenoh-connect", "tcp/0.0.0.0:7447"), "wildcard addresses are not allowed"),
 ])
 def test_config_errors_exit_1_with_a_message(args, message):
-    r = run("--instance", "50", *args)
+    r = run("--instance", "32", *args)
     assert r.returncode == 1 and message in r.stderr, r.stderr
 
 
 @pytest.mark.timeout(60)
 def test_busy_port_exits_1_and_says_which():
     blocker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    blocker.bind(("127.0.0.1", 14580 + 51))
+    blocker.bind(("127.0.0.1", 14580 + 33))
     try:
-        r = run("--instance", "51", "--no-zenoh")
+        r = run("--instance", "33", "--no-zenoh")
     finally:
         blocker.close()
     assert r.returncode == 1
-    assert "UDP port 14631 on 127.0.0.1 is busy" in r.stderr, r.stderr
+    assert "UDP port 14613 on 127.0.0.1 is busy" in r.stderr, r.stderr
 
 
 @pytest.mark.timeout(60)
 def test_sigterm_shuts_down_cleanly_with_a_summary(fcu_sim):
-    sim = fcu_sim(52, "--no-zenoh", "--speed", "2")
+    sim = fcu_sim(34, "--no-zenoh", "--speed", "2")
     time.sleep(0.5)
     sim.proc.send_signal(signal.SIGTERM)
     assert sim.proc.wait(10) == 0
@@ -82,9 +82,9 @@ def test_sigterm_shuts_down_cleanly_with_a_summary(fcu_sim):
 
 @pytest.mark.timeout(90)
 def test_two_instances_side_by_side_and_truth_on_zenoh(fcu_sim):
-    endpoint = "tcp/127.0.0.1:7553"
+    endpoint = "tcp/127.0.0.1:7935"
     session = open_session(listen=[endpoint])
-    got: dict[str, list] = {"antx_53": [], "antx_54": []}
+    got: dict[str, list] = {"antx_35": [], "antx_36": []}
     lock = threading.Lock()
 
     def collector(name):
@@ -95,10 +95,10 @@ def test_two_instances_side_by_side_and_truth_on_zenoh(fcu_sim):
 
     subs = [session.declare_subscriber(truth_key(n), collector(n)) for n in got]
     try:
-        a = fcu_sim(53, "--speed", "2", "--zenoh-connect", endpoint)
-        b = fcu_sim(54, "--speed", "2", "--zenoh-connect", endpoint)
-        ca, cb = Client(53), Client(54)
-        assert (ca.sysid, cb.sysid) == (54, 55)  # system id 1 + instance
+        a = fcu_sim(35, "--speed", "2", "--zenoh-connect", endpoint)
+        b = fcu_sim(36, "--speed", "2", "--zenoh-connect", endpoint)
+        ca, cb = Client(35), Client(36)
+        assert (ca.sysid, cb.sysid) == (36, 37)  # system id 1 + instance
         time.sleep(1.0)
         ca.close()
         cb.close()

@@ -15,10 +15,18 @@ import pytest
 from fcu_sim.physics.rotation import quat_to_euler
 from learnfly.payloads import decode, truth_key
 from learnfly.transport import open_session
-from tests.mavlink.mav import NAN, Client, Streamer, TimeTracker, statustext, take_off
+from tests.mavlink.mav import (
+    NAN,
+    Client,
+    Streamer,
+    TimeTracker,
+    sim_time_of_arrival,
+    statustext,
+    take_off,
+)
 
-INSTANCE = 45
-ZENOH = f"tcp/127.0.0.1:{7500 + INSTANCE}"
+INSTANCE = 26
+ZENOH = f"tcp/127.0.0.1:{7900 + INSTANCE}"
 VISION_BIT = 1 << 7  # MAV_SYS_STATUS_SENSOR_VISION_POSITION
 
 
@@ -72,10 +80,12 @@ def test_flies_on_mavlink_vision_and_descends_when_it_stops(fcu_sim):
 
         tt = TimeTracker(c)
         vision.stop()
-        t_stop = tt.now()
+        send_vision()  # the last vision message ...
+        t_stop = sim_time_of_arrival(c)  # ... and when it arrived
         m, t_fs = tt.until(lambda m: "no local position, descending" in statustext(m), 10.0)
         assert m is not None
-        assert 0.9 < t_fs - t_stop < 1.2  # antx EKF2_NOAID_TOUT = 1 s of coasting
+        # antx EKF2_NOAID_TOUT = 1 s of coasting (t_fs: 10 ms resolution, may be earlier)
+        assert 0.985 <= t_fs - t_stop < 1.05
         assert c.wait(lambda m: not m.base_mode & 128, 30.0)  # lands and disarms
         with lock:
             assert latest["flags"] & 1 and latest["position"][2] > -0.05  # on the floor
