@@ -50,6 +50,7 @@ class FccProcess:
         self.stop = threading.Event()
         self.offboard_wanted = False
         self.offboard_active = False
+        self._events_logged = 0
 
     # ---- Zenoh callbacks (other threads: only enqueue) --------------------------------
     def _on_mocap(self, sample) -> None:
@@ -137,6 +138,9 @@ class FccProcess:
                     if self.offboard_wanted and not self.offboard_active:
                         self.offboard_wanted = False
                         self.jobs.put(("offboard", lambda: self._start_offboard(offboard)))
+                    while len(self.core.events) > self._events_logged:
+                        log.info("event: %s", self.core.events[self._events_logged])
+                        self._events_logged += 1
                     if time.monotonic() >= next_status:
                         next_status = time.monotonic() + 0.05 / max(a.speed, 1e-3)
                         pub_status.put(msg.encode_json(t, self.core.status()))

@@ -2,12 +2,13 @@
 
     gcs fly MISSION.yaml [--spawn | --inprocess] [--speed K] [--seed S] [--out DIR]
     gcs up --vehicle antx [--speed K] [--seed S]        # start the arena, fly by hand
+    gcs mocap [--arena flyart] [--listen tcp/127.0.0.1:7447]   # the cameras + Zenoh hub
     gcs learn RUN.mcap                                  # redo the learning from the log
     gcs review RUN.mcap                                 # Table 9.4, plots, report.md
 
-``fly`` runs a learning mission: without ``--spawn`` it expects ``fcu-sim`` and ``fcc``
-already running (started by hand, see the README); ``--spawn`` starts them, each with its
-log in the run directory; ``--inprocess`` flies every core in this process on sim time
+``fly`` runs a learning mission: without ``--spawn`` it expects ``gcs mocap``, ``fcu-sim``
+and ``fcc`` already running (started by hand, see the README); ``--spawn`` starts them,
+each with its log in the run directory; ``--inprocess`` flies every core in this process on sim time
 (fast, deterministic). Ctrl-C lands and keeps the log. A mission file that does not
 validate is refused before anything flies, with exit code 2.
 """
@@ -123,12 +124,18 @@ def _process_link(mission, seed: int, args, flog, run_dir: Path):
     from gcs.process import GcsNode, ZenohLink
 
     zenoh = f"tcp/127.0.0.1:{args.zenoh_port}"
-    node = GcsNode(mission.arena, mission.vehicle, speed=args.speed, seed=seed + 1,
-                   flightlog=flog, listen=[zenoh]).start()
     launcher = None
     if args.spawn:
         launcher = Launcher(run_dir, mission.vehicle, mission.profile, args.speed, seed,
-                            args.instance, zenoh=zenoh, fcu_extra=args.fcu_arg).start()
+                            args.instance, zenoh=zenoh, fcu_extra=args.fcu_arg,
+                            arena=mission.arena.source).start()
+    try:
+        node = GcsNode(mission.arena, mission.vehicle, speed=args.speed, flightlog=flog,
+                       connect=[zenoh]).start()
+    except Exception:
+        if launcher is not None:
+            launcher.stop()
+        raise
     wait = 60.0
     print(f"gcs fly: waiting for the vehicle (world truth and FCC status, up to {wait:.0f} s)")
     t0 = time.monotonic()
@@ -136,8 +143,8 @@ def _process_link(mission, seed: int, args, flog, run_dir: Path):
         if launcher is not None:
             launcher.check()
         if time.monotonic() - t0 > wait:
-            raise SystemExit("gcs fly: no world truth or FCC status: are fcu-sim and fcc "
-                             "running (or use --spawn)?")
+            raise SystemExit("gcs fly: no world truth or FCC status: are gcs mocap, fcu-sim "
+                             "and fcc running (or use --spawn)?")
     link = ZenohLink(node)
     link.advance(1.0)  # mocap flows, the FCU's estimator converges on the vision
     return link, node, launcher
@@ -153,10 +160,11 @@ def _up(args: argparse.Namespace) -> int:
     run_dir = run_dir_for("runs", f"up-{args.vehicle}")
     flog = FlightLog(run_dir, run_info={"vehicle": args.vehicle, "speed": args.speed}).open()
     zenoh = f"tcp/127.0.0.1:{args.zenoh_port}"
-    node = GcsNode(arena, args.vehicle, speed=args.speed, seed=args.seed + 1,
-                   flightlog=flog, listen=[zenoh]).start()
     launcher = Launcher(run_dir, args.vehicle, args.profile, args.speed, args.seed,
-                        args.instance, zenoh=zenoh, fcu_extra=args.fcu_arg).start()
+                        args.instance, zenoh=zenoh, fcu_extra=args.fcu_arg,
+                        arena=arena.source).start()
+    node = GcsNode(arena, args.vehicle, speed=args.speed, flightlog=flog,
+                   connect=[zenoh]).start()
     print(f"gcs up: {args.vehicle} in {arena.name}; logs and MCAP in {run_dir}. MAVLink GCS "
           f"link on udp 14550 (QGroundControl, MAVProxy). Ctrl-C stops.")
     try:
@@ -175,6 +183,12 @@ def _up(args: argparse.Namespace) -> int:
         launcher.stop()
         flog.close()
     return 0
+
+
+def _mocap(args: argparse.Namespace) -> int:
+    from gcs.mocap_process import main as mocap_main
+
+    return mocap_main(args.rest)
 
 
 def _learn(args: argparse.Namespace) -> int:
@@ -228,6 +242,10 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                     help="extra fcu-sim argument, e.g. --fcu-arg=--param=MPC_XY_P=1.2")
     up.set_defaults(fn=_up)
+    mocap = sub.add_parser("mocap", help="run the arena's mocap system and Zenoh hub",
+                           add_help=False)
+    mocap.add_argument("rest", nargs=argparse.REMAINDER)
+    mocap.set_defaults(fn=_mocap)
     learn = sub.add_parser("learn", help="recompute the next set-points from a run log")
     learn.add_argument("log", help="RUN.mcap")
     learn.set_defaults(fn=_learn)

@@ -1,5 +1,6 @@
-"""Starts and stops the other two processes of a SITL flight (``fcu-sim`` and ``fcc``),
-each with its log in the run directory. The GCS itself runs in the calling process."""
+"""Starts and stops the other processes of a SITL flight: the arena's mocap system and
+Zenoh hub (``gcs mocap``), the autopilot (``fcu-sim``) and the companion computer
+(``fcc``), each with its log in the run directory. The GCS runs in the calling process."""
 
 from __future__ import annotations
 
@@ -35,6 +36,7 @@ class Launcher:
     instance: int = 0
     zenoh: str = "tcp/127.0.0.1:7447"
     fcu_extra: list[str] = field(default_factory=list)
+    arena: str = "flyart"
     children: list[Spawned] = field(default_factory=list)
 
     def _spawn(self, name: str, args: list[str]) -> Spawned:
@@ -49,6 +51,9 @@ class Launcher:
         return child
 
     def start(self) -> Launcher:
+        self._spawn("mocap", ["gcs.mocap_process", "--arena", self.arena, "--listen",
+                              self.zenoh, "--vehicle", self.vehicle, "--seed",
+                              str(self.seed + 1)])
         fcu = ["fcu_sim", "--vehicle", self.vehicle, "--instance", str(self.instance),
                "--speed", f"{self.speed:g}", "--seed", str(self.seed), "--vision", "mavlink",
                "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle",

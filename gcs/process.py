@@ -1,10 +1,10 @@
-"""The GCS node: the arena's cameras and the ground station, over real Zenoh.
+"""The GCS node: the ground station over real Zenoh.
 
-:class:`GcsNode` listens on Zenoh (``tcp/127.0.0.1:7447`` by default), subscribes to each
-vehicle's world truth, runs the mocap emulator on it and publishes the poses, heartbeats
-and commands the FCC, receives the FCC's status and set-points, and logs everything to the
-run's MCAP. :class:`ZenohLink` gives the mission runner the same :class:`ArenaLink` view
-of it that the in-process arena gives.
+:class:`GcsNode` connects to the arena's Zenoh hub (the mocap process, ``gcs mocap``, on
+``tcp/127.0.0.1:7447`` by default), receives the vehicle's world truth (its sim clock) and
+mocap poses (the measurements Y_j), heartbeats and commands the FCC, receives the FCC's
+status and set-points, and logs everything to the run's MCAP. :class:`ZenohLink` gives the
+mission runner the same :class:`ArenaLink` view of it that the in-process arena gives.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 
 from gcs.arena import Arena
 from gcs.flightlog import FlightLog
-from gcs.mocap import MocapEmulator, TruthSample
+from gcs.mocap import MocapPose
 from learnfly import messages as msg
 from learnfly.clock import SimClock
 from learnfly.payloads import PayloadError, decode, truth_key
@@ -30,19 +30,18 @@ log = logging.getLogger("gcs")
 
 
 class GcsNode:
-    """One vehicle's arena link: mocap out, commands out, status / set-points in."""
+    """One vehicle's arena link: truth and mocap in, commands out, status / set-points in."""
 
-    def __init__(self, arena: Arena, vehicle: str, speed: float = 1.0, seed: int = 0,
-                 listen: list[str] | None = None, flightlog: FlightLog | None = None,
+    def __init__(self, arena: Arena, vehicle: str, speed: float = 1.0,
+                 connect: list[str] | None = None, flightlog: FlightLog | None = None,
                  body: str | None = None, truth_name: str | None = None):
         self.arena = arena
         self.vehicle = vehicle
         self.truth_name = truth_name or vehicle
         self.body = body or next((b for b, v in arena.bodies.items() if v == vehicle), vehicle)
         self.speed = speed
-        self.listen = listen or [DEFAULT_ENDPOINT]
+        self.connect = connect or [DEFAULT_ENDPOINT]
         self.clock = SimClock(speed)
-        self.mocap = MocapEmulator(arena.mocap, [self.body], seed=seed)
         self.log = flightlog
         self.frames: deque = deque(maxlen=200_000)
         self.status: dict = {}
@@ -52,24 +51,23 @@ class GcsNode:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._session = None
-        self._pub_mocap = None
         self._pub_cmd = None
 
     # ---- lifecycle ------------------------------------------------------------------
     def start(self) -> GcsNode:
-        self._session = open_session(listen=self.listen)
+        self._session = open_session(connect=self.connect)
         s = self._session
         self._subs = [
             s.declare_subscriber(truth_key(self.truth_name), self._on_truth),
+            s.declare_subscriber(msg.mocap_key(self.body), self._on_mocap),
             s.declare_subscriber(msg.status_key(self.vehicle), self._on_status),
             s.declare_subscriber(msg.setpoint_key(self.vehicle), self._on_setpoint),
         ]
-        self._pub_mocap = s.declare_publisher(msg.mocap_key(self.body))
         self._pub_cmd = s.declare_publisher(msg.command_key(self.vehicle))
         self._hb = threading.Thread(target=self._heartbeat_loop, name="gcs-heartbeat",
                                     daemon=True)
         self._hb.start()
-        log.info("zenoh: listening on %s; truth %s -> mocap %s", self.listen,
+        log.info("zenoh: connecting to %s; truth %s, mocap %s", self.connect,
                  truth_key(self.truth_name), msg.mocap_key(self.body))
         return self
 
@@ -100,21 +98,26 @@ class GcsNode:
         t = m["t"]
         self.clock.observe(t)
         self.truth_count += 1
-        p, q = np.array(m["position"]), np.array(m["quaternion"])
+        if self.log is not None:
+            with self._lock:
+                self.log.log_truth(self.vehicle, t, m["position"], m["quaternion"],
+                                   m["velocity"], m["rates"], flags=m["flags"])
+
+    def _on_mocap(self, sample) -> None:
+        try:
+            m = msg.decode_mocap(bytes(sample.payload.to_bytes()))
+        except PayloadError as exc:
+            log.warning("bad mocap message: %s", exc)
+            return
+        f = MocapPose(self.body, m["capture_time"], np.array(m["position"]),
+                      np.array(m["quaternion"]), bool(m["valid"]))
         with self._lock:
-            self.mocap.on_truth(self.body, TruthSample(t, p, q))
-            frames = self.mocap.poll(t)
+            self.frames.append(f)
             if self.log is not None:
-                self.log.log_truth(self.vehicle, t, p, q, m["velocity"], m["rates"],
-                                   flags=m["flags"])
-            for f in frames:
-                self.frames.append(f)
-                if self.log is not None:
-                    self.log.log_mocap(self.body, f.capture_time, f.position, f.quaternion,
-                                       f.tracking_valid, t_publish=t)
-        for f in frames:
-            self._pub_mocap.put(msg.encode_mocap(f.capture_time, f.position, f.quaternion,
-                                                 f.tracking_valid))
+                t_now = self.clock.now()
+                self.log.log_mocap(f.body, f.capture_time, f.position, f.quaternion,
+                                   f.tracking_valid,
+                                   t_publish=t_now if math.isfinite(t_now) else None)
 
     def _on_status(self, sample) -> None:
         try:

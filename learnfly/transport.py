@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import re
+import time
 from collections.abc import Sequence
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -41,12 +42,25 @@ def check_endpoint(endpoint: str, allow_remote: bool = False) -> str:
 
 
 def session_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
-                   allow_remote: bool = False, connect_timeout_ms: int | None = None) -> dict:
-    """The JSON config of a learnfly Zenoh peer (a plain dict, for logs and tests)."""
+                   allow_remote: bool = False, connect_timeout_ms: int | None = None,
+                   mode: str | None = None) -> dict:
+    """The JSON config of a learnfly Zenoh session (a plain dict, for logs and tests).
+
+    ``mode`` defaults to ``"peer"`` for a session that listens and ``"client"`` for one that
+    only connects: with scouting off, peers that connect to the same listener never find
+    each other (measured: nothing passes from one to the other), while clients are routed
+    by the session they connect to. So the arena is a star: the hub (``gcs mocap``)
+    listens, every other process connects as a client, and messages between any two go
+    through the hub. ``"router"`` is accepted too.
+    """
+    if mode is None:
+        mode = "peer" if listen else "client"
     if not listen and not connect:
         raise TransportError("a Zenoh session needs at least one listen or connect endpoint")
+    if mode not in ("peer", "router", "client"):
+        raise TransportError(f"Zenoh mode {mode!r}: learnfly uses 'peer', 'client' or 'router'")
     cfg: dict = {
-        "mode": "peer",
+        "mode": mode,
         "listen": {"endpoints": [check_endpoint(e, allow_remote) for e in listen]},
         "connect": {"endpoints": [check_endpoint(e, allow_remote) for e in connect]},
         "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
@@ -57,12 +71,22 @@ def session_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
 
 
 def open_session(listen: Sequence[str] = (), connect: Sequence[str] = (),
-                 allow_remote: bool = False):
-    """Open a Zenoh session with :func:`session_config` (imports zenoh lazily)."""
+                 allow_remote: bool = False, mode: str | None = None, wait: float = 15.0):
+    """Open a Zenoh session with :func:`session_config` (imports zenoh lazily).
+
+    A client waits up to ``wait`` wall seconds for the session it connects to (processes
+    started together come up in any order), then fails with a message naming it.
+    """
     import zenoh
 
-    cfg = session_config(listen, connect, allow_remote)
-    try:
-        return zenoh.open(zenoh.Config.from_json5(json.dumps(cfg)))
-    except Exception as exc:  # zenoh raises its own ZError
-        raise TransportError(f"cannot open the Zenoh session {json.dumps(cfg)}: {exc}") from exc
+    cfg = session_config(listen, connect, allow_remote, mode=mode)
+    deadline = time.monotonic() + (wait if cfg["mode"] == "client" else 0.0)
+    while True:
+        try:
+            return zenoh.open(zenoh.Config.from_json5(json.dumps(cfg)))
+        except Exception as exc:  # zenoh raises its own ZError
+            if time.monotonic() >= deadline:
+                raise TransportError(f"cannot open the Zenoh session {json.dumps(cfg)}: {exc}"
+                                     f" (is the arena hub, gcs mocap, listening there?)"
+                                     ) from exc
+            time.sleep(0.2)

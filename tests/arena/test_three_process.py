@@ -22,11 +22,12 @@ SPEED = 2.0
 def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, capsys):
     zenoh = f"tcp/127.0.0.1:{7447 + INSTANCE}"
     flog = FlightLog(tmp_path).open()
-    node = GcsNode(load_arena("flyart"), "antx", speed=SPEED, flightlog=flog,
-                   listen=[zenoh]).start()
     launcher = Launcher(tmp_path, "antx", speed=SPEED, instance=INSTANCE, zenoh=zenoh,
-                        fcu_extra=["--gcs-port", str(15500 + INSTANCE)]).start()
+                        fcu_extra=["--gcs-port", str(15500 + INSTANCE)])
+    node = GcsNode(load_arena("flyart"), "antx", speed=SPEED, flightlog=flog, connect=[zenoh])
     try:
+        launcher.start()
+        node.start()
         for _ in range(60):
             if node.wait_for_vehicle(1.0):
                 break

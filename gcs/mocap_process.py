@@ -1,0 +1,110 @@
+"""``gcs mocap`` -- the arena's motion-capture system as its own process (the thesis' Motive
+PC, Appendix A), and the arena's Zenoh hub.
+
+It listens on the arena's Zenoh endpoint (the other processes connect to it), subscribes
+to each tracked vehicle's world truth, runs :class:`gcs.mocap.MocapEmulator` on it and
+publishes ``learnfly/mocap/<body>/pose``. Being separate from the GCS, the cameras keep
+streaming to the drones when the ground station dies, as in the arena.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+
+import numpy as np
+
+from gcs.arena import load_arena
+from gcs.mocap import MocapEmulator, TruthSample
+from learnfly import messages as msg
+from learnfly.config import ConfigError
+from learnfly.payloads import PayloadError, decode, truth_key
+from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
+
+log = logging.getLogger("mocap")
+
+
+class MocapNode:
+    """Truth in, poses out, one emulator per tracked body."""
+
+    def __init__(self, arena, listen: list[str], seed: int = 0,
+                 vehicles: list[str] | None = None):
+        self.arena = arena
+        self.listen = listen
+        bodies = {b: v for b, v in arena.bodies.items() if vehicles is None or v in vehicles}
+        self.emulators = {b: MocapEmulator(arena.mocap, [b], seed=seed + i)
+                          for i, b in enumerate(bodies)}
+        self.vehicle_of = bodies
+        self.published = 0
+        self._lock = threading.Lock()
+
+    def start(self) -> MocapNode:
+        self.session = open_session(listen=self.listen)
+        self.pubs = {b: self.session.declare_publisher(msg.mocap_key(b)) for b in self.emulators}
+        self.subs = [self.session.declare_subscriber(truth_key(v), self._handler(b))
+                     for b, v in self.vehicle_of.items()]
+        log.info("zenoh hub listening on %s; tracking %s at %g Hz", self.listen,
+                 ", ".join(f"{b} ({v})" for b, v in self.vehicle_of.items()),
+                 self.arena.mocap.rate_hz)
+        return self
+
+    def _handler(self, body: str):
+        emu = self.emulators[body]
+        pub = self.pubs[body]
+
+        def on_truth(sample) -> None:
+            try:
+                _, m = decode(bytes(sample.payload.to_bytes()))
+            except PayloadError as exc:
+                log.warning("bad truth message for %s: %s", body, exc)
+                return
+            t = m["t"]
+            with self._lock:
+                emu.on_truth(body, TruthSample(t, np.array(m["position"]),
+                                               np.array(m["quaternion"])))
+                frames = emu.poll(t)
+            for f in frames:
+                pub.put(msg.encode_mocap(f.capture_time, f.position, f.quaternion,
+                                         f.tracking_valid))
+                self.published += 1
+        return on_truth
+
+    def close(self) -> None:
+        for s in self.subs:
+            s.undeclare()
+        self.session.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="gcs mocap", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--arena", default="flyart", help="arena file (gcs/arenas) or path")
+    p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
+                   help=f"Zenoh endpoint to listen on (default {DEFAULT_ENDPOINT})")
+    p.add_argument("--vehicle", action="append", default=None,
+                   help="track only these vehicles (default: every body of the arena)")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
+    a = p.parse_args(argv)
+    logging.basicConfig(level=a.log_level, stream=sys.stderr,
+                        format="%(asctime)s mocap %(levelname)s %(message)s")
+    try:
+        node = MocapNode(load_arena(a.arena), a.listen or [DEFAULT_ENDPOINT], a.seed,
+                         a.vehicle).start()
+    except (ConfigError, TransportError) as exc:
+        print(f"gcs mocap: {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    stop.wait()
+    log.info("stopping; %d poses published", node.published)
+    node.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
