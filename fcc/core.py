@@ -76,6 +76,7 @@ class FccCore:
         self.sent: deque[dict] = deque(maxlen=4096)  # applied set-points (t, j, k, position)
         self._latest_pose: tuple[float, np.ndarray, np.ndarray] | None = None
         self._last_vision_sent = -math.inf
+        self._last_vision_capture = -math.inf
         self._next_setpoint = -math.inf
         self._pending: list[Action] = []
         self.rejected_commands = 0
@@ -166,12 +167,14 @@ class FccCore:
     def step(self, t: float) -> list[Action]:
         actions: list[Action] = []
         self._watch_gcs(t, actions)
-        # vision forwarding, rate-limited
-        if self._latest_pose is not None and \
-                t - self._last_vision_sent >= 1.0 / self.config.vision_rate_hz - 1e-9:
+        # vision forwarding: each new frame once, at most vision_rate_hz (a stale pose is
+        # never repeated: without frames the FCU must notice the loss and coast)
+        if self._latest_pose is not None and self._latest_pose[0] > self._last_vision_capture \
+                and t - self._last_vision_sent >= 1.0 / self.config.vision_rate_hz - 1e-9:
             tc, p, q = self._latest_pose
             actions.append(Action("vision", {"capture_time": tc, "position": p, "quaternion": q}))
             self._last_vision_sent = t
+            self._last_vision_capture = tc
         # set-point streaming
         if self.state in ("hold", "goto", "table", "gcs_lost_hold") and t >= self._next_setpoint:
             period = 1.0 / self.config.setpoint_rate_hz
