@@ -93,6 +93,7 @@ def measure(speed: float, instance: int, window: float, vehicle: str) -> dict:
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
     slips = int(re.search(r"slips (\d+)", err).group(1))
+    process_speed = float(re.search(r"achieved speed ([0-9.]+)", err).group(1))
     sim = (t_last - t_first) if t_first is not None else 0.0
 
     def rate(name: str) -> float:  # (n - 1) intervals between the first and last message
@@ -106,6 +107,7 @@ def measure(speed: float, instance: int, window: float, vehicle: str) -> dict:
         "heartbeat_hz_wall": counts["HEARTBEAT"] / wall,
         "local_position_ned_hz_wall": counts["LOCAL_POSITION_NED"] / wall,
         "achieved_speed": sim / wall,
+        "process_achieved_speed": process_speed,  # whole run, from the process's summary
         "cpu_percent_of_one_core": 100.0 * cpu / wall,
         "slips": slips,
         "keeps_up": slips == 0,
@@ -125,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     print(f"# load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"{'speed':>6} {'HB Hz':>7} {'LPN Hz':>7} {'HB/wall':>8} {'LPN/wall':>9} "
-          f"{'achieved':>9} {'CPU %':>6} {'slips':>5}")
+          f"{'achieved':>9} {'(run)':>6} {'CPU %':>6} {'slips':>5}")
     highest = None
     for k, speed in enumerate(a.speeds):
         for _ in range(1 + a.retries):
@@ -135,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(r)
         print(f"{speed:6g} {r['heartbeat_hz_sim']:7.2f} {r['local_position_ned_hz_sim']:7.2f} "
               f"{r['heartbeat_hz_wall']:8.2f} {r['local_position_ned_hz_wall']:9.2f} "
-              f"{r['achieved_speed']:9.2f} {r['cpu_percent_of_one_core']:6.0f} "
+              f"{r['achieved_speed']:9.2f} {r['process_achieved_speed']:6.2f} "
+              f"{r['cpu_percent_of_one_core']:6.0f} "
               f"{r['slips']:5d}", flush=True)
         if r["keeps_up"]:
             highest = speed

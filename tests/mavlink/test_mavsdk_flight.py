@@ -1,4 +1,5 @@
-"""Acceptance 1: the real MAVSDK client (native binding, ``udpin://0.0.0.0:14540+i``) flies
+"""Acceptance 1: the real MAVSDK client (native binding, ``udpin://127.0.0.1:14540+i``: the
+acceptance's ``0.0.0.0`` narrowed to loopback) flies
 an ``fcu-sim`` subprocess: connect, health, arm, take-off, telemetry, a 1 m offboard
 square with < 10 cm error at each corner, hold, land, auto-disarm; then Param get/set of
 ``MPC_XY_P`` and its effect on a 1 m step.
@@ -21,6 +22,7 @@ from mavsdk.plugins.telemetry import FlightMode, Telemetry
 
 INSTANCE = 11
 SPEED = 3.0
+ALT = 1.5  # MIS_TAKEOFF_ALT set through MAVSDK (antx.yaml has 2.0)
 
 
 def wait_for(pred, timeout: float, period: float = 0.02) -> bool:
@@ -71,25 +73,27 @@ def test_mavsdk_connect_arm_takeoff_square_hold_land_and_param(fcu_sim):
         assert tel.flight_mode() == FlightMode.HOLD
         assert not tel.armed() and not tel.in_air()
 
-        action.set_takeoff_altitude(2.0)
+        action.set_takeoff_altitude(ALT)  # PX4 path: PARAM_SET MIS_TAKEOFF_ALT
+        assert param.get_param_float("MIS_TAKEOFF_ALT") == pytest.approx(ALT)
         action.arm()
         assert wait_for(tel.armed, 5.0)
         action.takeoff()
         assert wait_for(lambda: tel.flight_mode() == FlightMode.TAKEOFF, 5.0)
         assert wait_for(tel.in_air, 10.0)
         assert wait_for(lambda: tel.flight_mode() == FlightMode.HOLD, 20.0)
+        assert wait_for(lambda: abs(position(tel)[2] + ALT) < 0.05, 10.0)  # settles at ALT
         n, e, d = position(tel)
-        assert abs(d + 2.0) < 0.1 and math.hypot(n, e) < 0.1
+        assert math.hypot(n, e) < 0.1
         att = tel.attitude_euler()
         assert abs(att.roll_deg) < 3 and abs(att.pitch_deg) < 3
         gp = tel.position()
-        assert abs(gp.relative_altitude_m - 2.0) < 0.15  # GLOBAL_POSITION_INT vs home
+        assert abs(gp.relative_altitude_m - ALT) < 0.15  # GLOBAL_POSITION_INT vs home
 
         # offboard square of 1 m and back, 6 s of sim time at each corner
-        off.set_position_ned(PositionNedYaw(0.0, 0.0, -2.0, 0.0))
+        off.set_position_ned(PositionNedYaw(0.0, 0.0, -ALT, 0.0))
         off.start()
         assert wait_for(lambda: tel.flight_mode() == FlightMode.OFFBOARD, 5.0)
-        corners = [(1.0, 0.0, -2.0), (1.0, 1.0, -2.0), (0.0, 1.0, -2.0), (0.0, 0.0, -2.0)]
+        corners = [(1.0, 0.0, -ALT), (1.0, 1.0, -ALT), (0.0, 1.0, -ALT), (0.0, 0.0, -ALT)]
         errors, peaks = [], []
         for c in corners:
             err, peak = fly_to(tel, off, c)
@@ -104,7 +108,7 @@ def test_mavsdk_connect_arm_takeoff_square_hold_land_and_param(fcu_sim):
         assert nominal == pytest.approx(0.9, abs=1e-6)  # antx.yaml
         param.set_param_float("MPC_XY_P", 0.45)
         assert param.get_param_float("MPC_XY_P") == pytest.approx(0.45, abs=1e-6)
-        err_slow, peak_slow = fly_to(tel, off, (1.0, 0.0, -2.0), dwell_sim=10.0)
+        err_slow, peak_slow = fly_to(tel, off, (1.0, 0.0, -ALT), dwell_sim=10.0)
         print(f"1 m step: peak speed {peaks[0]:.3f} m/s at MPC_XY_P {nominal}, "
               f"{peak_slow:.3f} m/s at 0.45")
         # v_sp = MPC_XY_P * e: halving the gain lowers the peak speed of a 1 m step clearly
