@@ -20,7 +20,7 @@ from tests.mavlink.mav import OFFBOARD, Client, hold_stream, take_off
 
 INSTANCE = 25
 ZENOH = f"tcp/127.0.0.1:{7900 + INSTANCE}"
-N_FRAMES = 20_000
+N_DATAGRAMS = 20_000  # each one a frame, a broken frame, noise, or several frames
 SEED = 20261212
 
 
@@ -53,7 +53,7 @@ def test_fuzz_while_hovering_in_offboard(fcu_sim):
         sent = {"frames": 0, "datagrams": 0}
 
         def fuzz():
-            while sent["frames"] < N_FRAMES:
+            while sent["datagrams"] < N_DATAGRAMS:
                 for _ in range(50):
                     _, data, n = fuzzer.datagram()
                     sock.sendto(data, ("127.0.0.1", 14580 + INSTANCE))
@@ -85,7 +85,7 @@ def test_fuzz_while_hovering_in_offboard(fcu_sim):
         print(f"fuzz: {sent['frames']} frames in {sent['datagrams']} datagrams "
               f"{fuzzer.counts}; {len(samples)} truth samples over {duration:.1f} s sim; "
               f"max hover error {100 * err.max():.2f} cm; {len(heartbeats)} heartbeats")
-        assert sent["frames"] >= N_FRAMES
+        assert sent["datagrams"] >= N_DATAGRAMS
         assert duration > 2.0 and len(samples) > 240 * duration * 0.95  # truth ≥ 240 Hz
         assert err.max() < 0.05  # acceptance 3: < 5 cm throughout
         assert len(heartbeats) >= int(duration) - 1  # 1 Hz of sim time, never stopped
@@ -98,3 +98,7 @@ def test_fuzz_while_hovering_in_offboard(fcu_sim):
     assert sim.stop() == 0
     log = sim.log()
     assert "bad_frames" in log and "Set-point refused" in log and "keeps_up" in log
+    import re
+
+    frames = int(re.search(r"api link \{[^}]*'frames': (\d+)", log).group(1))
+    assert frames >= 20_000  # complete frames that reached the decoder (plus noise)
