@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m fcu_sim.demo
+	$(VENV)/bin/gcs fly missions/eight_antx_silc.yaml --spawn
 
 test: $(STAMP)
 	$(PY) -m ruff check .

@@ -245,7 +245,14 @@ class FcuSimProcess:
         ep = self.endpoint
         for name, link in self.links.items():
             for msg in link.poll():
-                self._send(ep.handle(msg, name, t, wall))
+                try:
+                    out = ep.handle(msg, name, t, wall)
+                except Exception:  # a bug in a handler must not stop the autopilot
+                    ep.counters["handler_exceptions"] += 1
+                    if ep.counters["handler_exceptions"] <= 3:
+                        log.exception("handling %s from the %s link", msg.get_type(), name)
+                    continue
+                self._send(out)
         self._send(ep.periodic(t, wall))
         while ep.events:
             log.info("%s", ep.events.pop(0))
@@ -301,6 +308,12 @@ class FcuSimProcess:
                  self.truth_count)
         ep_counts = dict(self.endpoint.counters)
         log.info("summary: endpoint %s", ep_counts)
+        lat = sorted(self.endpoint.vision_latency)
+        if lat:
+            log.info("summary: vision capture->fusion latency p50 %.1f ms, p99 %.1f ms, max "
+                     "%.1f ms (%d samples, sim time)", 1e3 * lat[len(lat) // 2],
+                     1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))], 1e3 * lat[-1],
+                     len(lat))
         for link in self.links.values():
             log.info("summary: %s link %s%s", link.name, dict(link.counters),
                      f" signing {link.signing_counters}" if link.checker else "")

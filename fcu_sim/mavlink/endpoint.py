@@ -10,7 +10,7 @@ failsafes, and our own) go to every link. Semantics are PX4's, see ``px4-emulati
 from __future__ import annotations
 
 import math
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,6 +65,8 @@ class Endpoint:
         if self._vision_external:
             sim.vision_enabled = False
         self.events: list[str] = []  # human-readable notes for the shell's log
+        # capture -> fusion latency of external vision, sim seconds (the last 100,000)
+        self.vision_latency: deque[float] = deque(maxlen=100_000)
 
     # ---- periodic ---------------------------------------------------------------------
     def periodic(self, t: float, wall: float) -> Out:
@@ -72,7 +74,7 @@ class Endpoint:
         out: Out = []
         for name, sched in self.schedules.items():
             for msg_id in sched.due(t):
-                msg = self.telemetry.build(msg_id, t, wall)
+                msg = self._build(msg_id, t, wall)
                 if msg is not None:
                     out.append((name, msg))
         msgs = self.sim.commander.messages
@@ -308,6 +310,9 @@ class Endpoint:
             return []
         sample, reason = setpoints.vision_fix(t, (msg.x, msg.y, msg.z),
                                               euler=(msg.roll, msg.pitch, msg.yaw))
+        latency = t - msg.usec * 1e-6  # usec carries the capture time (sim time)
+        if 0.0 <= latency < 5.0:
+            self.vision_latency.append(latency)
         self._vision(sample, reason, t)
         return []
 
@@ -350,8 +355,17 @@ class Endpoint:
         return []
 
     # ---- helpers for the command module -------------------------------------------------
+    def _build(self, msg_id: int, t: float, wall: float):
+        """A telemetry message, or None (and counted) if the state cannot be encoded,
+        e.g. a NaN estimate in an integer field: telemetry never stops the autopilot."""
+        try:
+            return self.telemetry.build(msg_id, t, wall)
+        except (ValueError, OverflowError, TypeError):
+            self.counters[f"unencodable_{msg_id}"] += 1
+            return None
+
     def send_message_now(self, msg_id: int, link: str, t: float, wall: float) -> Out:
-        msg = self.telemetry.build(msg_id, t, wall)
+        msg = self._build(msg_id, t, wall)
         return [] if msg is None else [(link, msg)]
 
     def home_amsl(self) -> float:

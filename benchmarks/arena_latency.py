@@ -1,0 +1,87 @@
+"""Three-process arena benchmark (issue 4 acceptance 4).
+
+* mocap capture -> FCU estimator latency at ``--speed 1`` (p50, p99; target p99 <= 10 ms),
+  read from fcu-sim's summary (VISION_POSITION_ESTIMATE carries the capture time);
+* e_pos (eq. 9.11) of one eight-shape through the FCC's table at several ``--speed`` values:
+  the highest speed whose e_pos is within 10 % of ``--speed 1``'s.
+
+    python benchmarks/arena_latency.py [--speeds 1 2 4 8]
+
+Prints JSON. Each flight starts the three processes afresh (gcs mocap, fcu-sim, fcc).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import tempfile
+from pathlib import Path
+
+from gcs.arena import load_arena
+from gcs.launcher import Launcher
+from gcs.learning.metrics import e_pos
+from gcs.process import GcsNode, ZenohLink
+from learnfly.trajectory import EightShape
+
+
+def fly(speed: float, instance: int, workdir: Path) -> dict:
+    zenoh = f"tcp/127.0.0.1:{7447 + instance}"
+    run = workdir / f"speed{speed:g}"
+    run.mkdir()
+    launcher = Launcher(run, "antx", speed=speed, instance=instance, zenoh=zenoh,
+                        fcu_extra=["--gcs-port", str(15500 + instance)])
+    node = GcsNode(load_arena("flyart"), "antx", speed=speed, connect=[zenoh])
+    try:
+        launcher.start()
+        node.start()
+        while not node.wait_for_vehicle(1.0):
+            launcher.check()
+        link = ZenohLink(node)
+        link.advance(1.0)
+        link.command({"cmd": "arm"})
+        link.advance(1.0)
+        link.command({"cmd": "takeoff", "altitude": 2.0})
+        link.advance(6.0)
+        ref = EightShape()
+        link.command({"cmd": "goto", "position": ref.start.tolist(), "yaw": 0.0})
+        link.advance(8.0)
+        t, p = ref.sampled(0.05)
+        ts = link.now() + 0.5
+        link.command({"cmd": "table", "t_ilc": 0.05, "U": p[:, :2].tolist(), "start": ts,
+                      "hold_down": -2.0, "iteration": 0})
+        link.advance(ref.duration + 1.5)
+        tm, pm = link.frames_since(ts)
+        keep = tm <= ts + ref.duration
+        err = e_pos(pm[keep, :2], ref.position(tm[keep] - ts)[:, :2])
+        link.command({"cmd": "land"})
+        link.advance(8.0)
+    finally:
+        node.close()
+        launcher.stop()
+    text = (run / "fcu_sim.log").read_text()
+    m = re.search(r"latency p50 ([0-9.]+) ms, p99 ([0-9.]+) ms, max ([0-9.]+) ms", text)
+    keeps = re.search(r"keeps_up (\w+)", text)
+    return {"speed": speed, "e_pos_m": round(err, 4),
+            "latency_p50_ms": float(m.group(1)) if m else None,
+            "latency_p99_ms": float(m.group(2)) if m else None,
+            "latency_max_ms": float(m.group(3)) if m else None,
+            "fcu_keeps_up": keeps.group(1) == "True" if keeps else None}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--speeds", type=float, nargs="+", default=[1.0, 2.0, 4.0, 8.0])
+    ap.add_argument("--instance", type=int, default=91)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as d:
+        rows = [fly(s, args.instance, Path(d)) for s in args.speeds]
+    base = next(r for r in rows if r["speed"] == args.speeds[0])["e_pos_m"]
+    ok = [r["speed"] for r in rows if abs(r["e_pos_m"] / base - 1.0) <= 0.10]
+    print(json.dumps({"flights": rows, "reference_speed": args.speeds[0],
+                      "highest_speed_with_e_pos_within_10pct": max(ok),
+                      "latency_target_p99_ms": 10.0}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
