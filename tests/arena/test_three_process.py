@@ -18,6 +18,16 @@ INSTANCE = 81  # tests/mavlink uses 11-61; tests/arena 81-89
 SPEED = 2.0
 
 
+def until(link, predicate, timeout: float) -> bool:
+    """Advance sim time until ``predicate()`` (bounded in sim seconds)."""
+    end = link.now() + timeout
+    while link.now() < end:
+        if predicate():
+            return True
+        link.advance(0.1)
+    return predicate()
+
+
 @pytest.mark.timeout(240)
 def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, capsys):
     zenoh = f"tcp/127.0.0.1:{7447 + INSTANCE}"
@@ -36,11 +46,9 @@ def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, capsys):
         link = ZenohLink(node)
         link.advance(1.0)
         link.command({"cmd": "arm"})
-        link.advance(1.0)
-        assert link.armed()
+        assert until(link, link.armed, 10.0)
         link.command({"cmd": "takeoff", "altitude": 2.0})
-        link.advance(6.0)
-        assert link.flying()
+        assert until(link, lambda: link.flying() and link.mode() == "AUTO_LOITER", 20.0)
         ref = EightShape()
         start = ref.start
         link.command({"cmd": "goto", "position": start.tolist(), "yaw": 0.0})
@@ -66,8 +74,7 @@ def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, capsys):
         print(f"three-process eight-shape, no learning: e_pos = {100 * err:.1f} cm")
         assert 0.3 < err < 1.2  # the closed loop of eq. (9.12) lags the eight (~0.8 m)
         link.command({"cmd": "land"})
-        link.advance(10.0)
-        assert not link.flying()
+        assert until(link, lambda: not link.flying(), 20.0)
     finally:
         node.close()
         launcher.stop()
