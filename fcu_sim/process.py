@@ -15,6 +15,7 @@ import logging
 import math
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -168,6 +169,7 @@ class FcuSimProcess:
         self.endpoint: Endpoint | None = None
         self.zenoh = None
         self.publisher = None
+        self._zenoh_thread: threading.Thread | None = None
         self.truth_count = 0
         i = args.instance
         self.sysid = args.sysid if args.sysid is not None else 1 + i
@@ -205,22 +207,14 @@ class FcuSimProcess:
         cfg = EndpointConfig(sysid=self.sysid, instance=i, origin=a.origin, vision=a.vision)
         self.endpoint = Endpoint(self.sim, cfg, {n: lk.kind for n, lk in self.links.items()})
         if not a.no_zenoh:
-            from learnfly.payloads import truth_key
-            from learnfly.transport import TransportError, open_session, session_config
+            from learnfly.transport import session_config
 
             connect = a.zenoh_connect if a.zenoh_connect is not None else \
                 ["tcp/127.0.0.1:7447"] if not a.zenoh_listen else []
             session_config(listen=a.zenoh_listen, connect=connect)  # bad endpoints: exit 1
-            key_expr = truth_key(self.name)
-            try:
-                self.zenoh = open_session(listen=a.zenoh_listen, connect=connect)
-            except TransportError as exc:  # nobody there: an autopilot still flies
-                log.warning("zenoh: %s; the world truth is not published", exc)
-                self.zenoh = None
-        if self.zenoh is not None:
-            self.publisher = self.zenoh.declare_publisher(key_expr)
-            log.info("zenoh: publishing %s (listen %s, connect %s)", key_expr,
-                     a.zenoh_listen, connect)
+            self._zenoh_thread = threading.Thread(target=self._open_zenoh,
+                                                  args=(a.zenoh_listen, connect), daemon=True)
+            self._zenoh_thread.start()
         # warm up before real time starts: the jitted physics and the loops' first calls
         # compile, and pymavlink builds its packers, in the first ~0.1 s of sim time
         self.sim.run(0.3)
@@ -230,6 +224,32 @@ class FcuSimProcess:
         for sched in self.endpoint.schedules.values():
             sched.next_due = dict.fromkeys(sched.next_due, self.sim.t)
         self.sim.add_task(IO_PERIOD, self._io_tick, "mavlink")
+
+    def _open_zenoh(self, listen: list[str], connect: list[str]) -> None:
+        """Open the Zenoh session in the background: the autopilot flies at once, and the
+        truth is published from the moment the session is up (the hub may start later)."""
+        from learnfly.payloads import truth_key
+        from learnfly.transport import TransportError, open_session
+
+        key_expr = truth_key(self.name)
+        warned = False
+        while not self.stop:
+            try:
+                session = open_session(listen=listen, connect=connect, wait=2.0)
+            except TransportError as exc:
+                if not warned:
+                    log.warning("zenoh: %s; retrying, the truth is published once it opens",
+                                exc)
+                    warned = True
+                time.sleep(0.5)
+                continue
+            if self.stop:
+                session.close()
+                return
+            self.zenoh = session
+            self.publisher = session.declare_publisher(key_expr)
+            log.info("zenoh: publishing %s (listen %s, connect %s)", key_expr, listen, connect)
+            return
 
     # ---- the 250 Hz I/O task (runs inside the sim, at sim instants) ---------------------
     def _send(self, out) -> None:
@@ -320,8 +340,11 @@ class FcuSimProcess:
         return 0
 
     def close(self) -> None:
+        self.stop = True
         for link in self.links.values():
             link.close()
+        if self._zenoh_thread is not None:
+            self._zenoh_thread.join(5.0)
         if self.zenoh is not None:
             try:
                 self.zenoh.close()
