@@ -31,19 +31,31 @@ class Relearned:
     max_abs_diff: float
 
 
+def build_learner(algorithm: str, model: LiftedModel, params: dict):
+    """The learner of ``algorithm`` ('s-ilc' | 'k-ilc') with Table 9.1-style ``params``
+    (P0, R, Q, W_e, W_du, W_u, accel_max); None for 'none'. The runner and ``gcs learn``
+    build it here, from the mission or from the log."""
+    if algorithm == "none":
+        return None
+    weights = QILCWeights(W_e=params["W_e"], W_du=params["W_du"], W_u=params["W_u"])
+    a_max = params.get("accel_max")
+    bounds = None if a_max is None else AccelBounds(-a_max, a_max)
+    if algorithm == "s-ilc":
+        return SmootherILC(model, SILCParams(P0=params["P0"], R=params["R"], Q=params["Q"],
+                                             weights=weights), bounds)
+    if algorithm == "k-ilc":
+        return KalmanILC(model, KILCParams(P0=params["P0"], R=params["R"], Q=params["Q"],
+                                           weights=weights), bounds)
+    raise ValueError(f"unknown learning algorithm {algorithm!r}")
+
+
 def learner_from_record(rec: dict):
     model = LiftedModel(np.asarray(rec["markov"], dtype=float), float(rec["t_ilc"]),
                         int(rec["shift"]), int(rec.get("delay_steps", 0)))
-    p = rec["params"]
-    weights = QILCWeights(W_e=p["W_e"], W_du=p["W_du"], W_u=p["W_u"])
-    bounds = None if p.get("accel_max") is None else AccelBounds(-p["accel_max"], p["accel_max"])
-    if rec["algorithm"] == "s-ilc":
-        return SmootherILC(model, SILCParams(P0=p["P0"], R=p["R"], Q=p["Q"], weights=weights),
-                           bounds)
-    if rec["algorithm"] == "k-ilc":
-        return KalmanILC(model, KILCParams(P0=p["P0"], R=p["R"], Q=p["Q"], weights=weights),
-                         bounds)
-    raise ValueError(f"iteration records of algorithm {rec['algorithm']!r}: nothing to learn")
+    learner = build_learner(rec["algorithm"], model, rec["params"])
+    if learner is None:
+        raise ValueError("iteration records of algorithm 'none': nothing to learn")
+    return learner
 
 
 def stop_records(path) -> list[dict]:

@@ -20,17 +20,7 @@ import numpy as np
 
 from fcu_sim.commander import LandedState, NavState
 from fcu_sim.vehicle import load_vehicle
-from gcs.learning import (
-    AccelBounds,
-    KalmanILC,
-    KILCParams,
-    LiftedModel,
-    QILCWeights,
-    SILCParams,
-    SmootherILC,
-    e_pos,
-    lift_continuous,
-)
+from gcs.learning import LiftedModel, e_pos, lift_continuous
 from gcs.mission import Mission
 
 
@@ -86,15 +76,16 @@ def thesis_model(mission: Mission, n_samples: int) -> LiftedModel:
                            n_axes=2)
 
 
-def make_learner(mission: Mission, model: LiftedModel):
+def learning_params(mission: Mission) -> dict:
     lp = mission.learning
-    weights = QILCWeights(W_e=lp.W_e, W_du=lp.W_du, W_u=lp.W_u)
-    bounds = None if lp.accel_max is None else AccelBounds(-lp.accel_max, lp.accel_max)
-    if lp.algorithm == "s-ilc":
-        return SmootherILC(model, SILCParams(P0=lp.P0, R=lp.R, Q=lp.Q, weights=weights), bounds)
-    if lp.algorithm == "k-ilc":
-        return KalmanILC(model, KILCParams(P0=lp.P0, R=lp.R, Q=lp.Q, weights=weights), bounds)
-    return None
+    return {"P0": lp.P0, "R": lp.R, "Q": lp.Q, "W_e": lp.W_e, "W_du": lp.W_du, "W_u": lp.W_u,
+            "accel_max": lp.accel_max}
+
+
+def make_learner(mission: Mission, model: LiftedModel):
+    from gcs.learn import build_learner
+
+    return build_learner(mission.learning.algorithm, model, learning_params(mission))
 
 
 class MissionRunner:
@@ -235,8 +226,7 @@ def learning_record(m: Mission, model: LiftedModel, trial: Trial, U_next: np.nda
         "mission": m.name, "algorithm": lp.algorithm, "t_ilc": model.t_ilc,
         "shift": model.shift, "delay_steps": model.delay_steps,
         "markov": model.markov.tolist(),
-        "params": {"P0": lp.P0, "R": lp.R, "Q": lp.Q, "W_e": lp.W_e, "W_du": lp.W_du,
-                   "W_u": lp.W_u, "accel_max": lp.accel_max},
+        "params": learning_params(m),
         "t_start": trial.t_start, "U_j": trial.U.tolist(), "Y_j": trial.Y.tolist(),
         "Y_d": trial.Y_d.tolist(), "e_pos": trial.e_pos,
         "U_next": np.asarray(U_next).tolist(),

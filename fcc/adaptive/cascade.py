@@ -42,6 +42,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from fcc.adaptive.mrac import G, MracDesign, XyMrac
+from fcu_sim.physics.rotation import dcm_to_quat as _dcm_to_quat
+from fcu_sim.physics.rotation import quat_to_dcm as _quat_to_dcm
 
 __all__ = [
     "AdaptivePositionController",
@@ -57,35 +59,14 @@ __all__ = [
 
 
 def quat_to_dcm(q: ArrayLike) -> NDArray[np.float64]:
-    """Rotation matrix (body -> world) of ``q = [w, x, y, z]``."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    """Rotation matrix (body -> world) of ``q = [w, x, y, z]`` (normalised first)."""
+    q = np.asarray(q, dtype=float)
+    return _quat_to_dcm(q / np.linalg.norm(q))
 
 
 def dcm_to_quat(R: ArrayLike) -> NDArray[np.float64]:
-    """``[w, x, y, z]`` (w >= 0) of a rotation matrix (Shepperd's method)."""
-    R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    cands = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
-    k = int(np.argmax(cands))
-    if k == 0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    elif k == 1:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
-    elif k == 2:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    q = np.array(q)
-    return q if q[0] >= 0 else -q
+    """``[w, x, y, z]`` (w >= 0) of a rotation matrix."""
+    return _dcm_to_quat(np.ascontiguousarray(R, dtype=float))
 
 
 def attitude_extraction(f_d_ned: ArrayLike, yaw_d: float) -> tuple[NDArray[np.float64], float]:
