@@ -251,6 +251,8 @@ class Commander:
         self._est = est
         self._last_thrust = thrust_sp
         if not self.armed:
+            if self.geofence is not None and est.position_valid:  # for the pre-arm check
+                self.geofence_breached = not self.geofence.contains(est.position)
             return None
         self._auto_disarm(t)
         if not self.armed:

@@ -207,3 +207,13 @@ def test_zenoh_config_is_loopback_peer_without_scouting():
         session_config(connect=["tcp/10.0.0.2:7447"])
     with pytest.raises(TransportError, match="at least one"):
         session_config()
+
+
+def test_arming_outside_the_geofence_is_refused():
+    sim = Simulation.create("antx", seed=2, setpoint_delay=0.0)
+    sim.commander.geofence = Geofence((1.0, 1.0, -4.0), (3.0, 3.0, math.inf))  # not at 0,0
+    assert not sim.arm()
+    assert sim.commander.prearm_failure(sim.t) == "vehicle outside the geofence"
+    sim.commander.geofence = Geofence.arena()
+    sim.run(0.05)
+    assert sim.arm()
