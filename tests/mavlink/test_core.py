@@ -217,3 +217,20 @@ def test_arming_outside_the_geofence_is_refused():
     sim.commander.geofence = Geofence.arena()
     sim.run(0.05)
     assert sim.arm()
+
+
+def test_global_int_set_point_becomes_local_ned():
+    sim = Simulation.create("antx", seed=2, setpoint_delay=0.0)
+    ep = Endpoint(sim, EndpointConfig(), {"api": "onboard"})
+    o = ep.cfg.origin
+    lat, lon, alt = o.to_geodetic((2.0, -1.0, -1.5))
+    m = _msg(mav.MAVLink_set_position_target_global_int_message, 0, 1, 1,
+             mav.MAV_FRAME_GLOBAL_INT, 3576, round(lat * 1e7), round(lon * 1e7), alt, 0, 0, 0,
+             0, 0, 0, 0, 0)
+    ep.handle(m, "api", 1.0, 0.0)
+    # 1e-7 deg of latitude is 1.1 cm: the int encoding's resolution
+    np.testing.assert_allclose(sim.commander.offboard_sp.position, (2.0, -1.0, -1.5),
+                               atol=0.012)
+    m.coordinate_frame = 11  # terrain frame: refused
+    ep.handle(m, "api", 1.1, 0.0)
+    assert ep.counters["Set-point_refused"] == 1
