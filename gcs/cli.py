@@ -210,6 +210,43 @@ def _review(args: argparse.Namespace) -> int:
     return 0
 
 
+def _transfer(args: argparse.Namespace) -> int:
+    """``gcs transfer MISSION``: the two-drone transfer mission (thesis §10.4), in-process."""
+    from gcs.flightlog import FlightLog
+    from gcs.process import run_dir_for
+    from gcs.runner import MissionAbortedError
+    from gcs.transfer_mission import load_transfer_mission
+    from gcs.transfer_runner import TransferRunner, review_transfer
+
+    try:
+        tm = load_transfer_mission(args.mission)
+    except ConfigError as exc:
+        print(f"gcs transfer: mission refused: {exc}", file=sys.stderr)
+        return 2
+    seed = tm.seed if args.seed is None else args.seed
+    run_dir = Path(args.out) if args.out else run_dir_for(tm.log_dir, tm.name)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    print(f"gcs transfer: {tm.name}: {tm.source.vehicle} ({tm.source.controller}) -> "
+          f"{tm.target.vehicle} ({tm.target.controller}), in-process; run directory {run_dir}")
+    flog = FlightLog(run_dir, run_info={"mission": tm.name, "source": tm.source_file,
+                                        "seed": seed, "mode": "inprocess"}).open()
+    try:
+        run = TransferRunner(tm, flightlog=flog, seed=seed).run()
+    except MissionAbortedError as exc:
+        print(f"gcs transfer: mission aborted: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        flog.close()
+    text, report = review_transfer(run_dir / "run.mcap")
+    print(text)
+    for case in run.targets:
+        if case != "no_tl" and "no_tl" in run.targets:
+            print(f"gcs transfer: first target trial with {case} map = "
+                  f"{100 * run.ratio(case):.1f} % of the one without transfer")
+    print(f"gcs transfer: report {report}, log {run_dir / 'run.mcap'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="gcs", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -253,6 +290,11 @@ def build_parser() -> argparse.ArgumentParser:
     rv.add_argument("log", help="RUN.mcap")
     rv.add_argument("--out", default=None, help="where to write plots and report")
     rv.set_defaults(fn=_review)
+    tr = sub.add_parser("transfer", help="two-drone transfer mission (thesis §10.4)")
+    tr.add_argument("mission", help="e.g. missions/transfer_antx_to_adam0.yaml")
+    tr.add_argument("--out", default=None, help="run directory (default runs/<mission>-<time>)")
+    tr.add_argument("--seed", type=int, default=None, help="override the mission's seed")
+    tr.set_defaults(fn=_transfer)
     return p
 
 
