@@ -20,6 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from fcc.adaptive.cascade import VehicleState
+from fcc.controllers import NAMES as CONTROLLERS
+from fcc.controllers import Controller, VehicleModel
 from fcc.setpoint_table import SetpointTable
 
 
@@ -32,6 +35,9 @@ class FccConfig:
     gcs_timeout: float = 1.0  # s without GCS messages -> hold
     gcs_land_timeout: float = 10.0  # s without GCS messages -> land
     takeoff_altitude: float = 2.0
+    controller: str = "px4"  # px4 | mrac | mrac-hedging | l1 (fcc/controllers.py)
+    control_rate_hz: float = 100.0  # set-point rate of the adaptive controllers
+    model: VehicleModel | None = None  # what the adaptive controllers believe
 
 
 @dataclass(frozen=True)
@@ -51,11 +57,13 @@ class FcuDigest:
     in_air: bool = False
     mode: str = "UNKNOWN"
     position: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
+    velocity: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
     yaw: float = 0.0
     t: float = -math.inf
 
 
-COMMANDS = ("heartbeat", "arm", "disarm", "takeoff", "goto", "hold", "land", "table")
+COMMANDS = ("heartbeat", "arm", "disarm", "takeoff", "goto", "hold", "land", "table",
+            "controller")
 
 
 class CommandError(ValueError):
@@ -80,6 +88,8 @@ class FccCore:
         self._next_setpoint = -math.inf
         self._pending: list[Action] = []
         self.rejected_commands = 0
+        self.controller = self._make_controller(config.controller)
+        self._next_control = -math.inf
 
     # ---- inputs ---------------------------------------------------------------------
     def on_mocap(self, t: float, capture_time: float, position: np.ndarray,
@@ -110,6 +120,21 @@ class FccCore:
     # ---- commands -------------------------------------------------------------------
     def _cmd_heartbeat(self, t, cmd) -> None:
         pass
+
+    def _cmd_controller(self, t, cmd) -> None:
+        name = cmd["name"]
+        if name not in CONTROLLERS:
+            raise ValueError(f"controller {name!r}: must be one of {', '.join(CONTROLLERS)}")
+        if name != self.controller.name:
+            self.controller = self._make_controller(name)
+            self._next_control = -math.inf
+            self.events.append(f"{t:.2f} controller: {name}")
+
+    def _make_controller(self, name: str) -> Controller:
+        if name != "px4" and self.config.model is None:
+            raise ValueError(f"controller {name!r} needs the vehicle model (FccConfig.model)")
+        return Controller(name, self.config.model) if self.config.model else \
+            Controller("px4", VehicleModel(1.0, 0.5, {}, 0.0))
 
     def _cmd_arm(self, t, cmd) -> None:
         self._pending.append(Action("arm"))
@@ -176,7 +201,12 @@ class FccCore:
             self._last_vision_sent = t
             self._last_vision_capture = tc
         # set-point streaming
-        if self.state in ("hold", "goto", "table", "gcs_lost_hold") and t >= self._next_setpoint:
+        streaming = self.state in ("hold", "goto", "table", "gcs_lost_hold")
+        if streaming and self.controller.high_rate:
+            if t >= self._next_control:
+                self._next_control = max(self._next_control + 1 / self.config.control_rate_hz, t)
+                self._control(t, actions)
+        elif streaming and t >= self._next_setpoint:
             period = 1.0 / self.config.setpoint_rate_hz
             late = t - self._next_setpoint > period  # a new stream, or the shell stalled
             self._next_setpoint = t + period if late else self._next_setpoint + period
@@ -192,6 +222,29 @@ class FccCore:
         actions.extend(self._pending)  # offboard after the first set-point of a stream
         self._pending.clear()
         return actions
+
+    def _control(self, t: float, actions: list[Action]) -> None:
+        """An adaptive controller's command for the current position set-point."""
+        sp, j, k = self._setpoint(t)
+        kind, args, ok, reason = self.controller.command(t, self._vehicle_state(), sp, self.yaw)
+        if not ok:
+            self.events.append(f"{t:.2f} {self.controller.name} fell back to px4 hold: {reason}")
+            self.controller = self._make_controller("px4")
+            self.target = self._here()
+            if self.state == "table":
+                self.state = "hold"
+            self._next_setpoint = -math.inf
+            return
+        actions.append(Action(kind, args))
+        self.sent.append({"t": t, "j": j, "k": k, "position": sp})
+
+    def _vehicle_state(self) -> VehicleState | None:
+        if self._latest_pose is None:
+            return None
+        tc, p, q = self._latest_pose
+        v = self.fcu.velocity
+        return VehicleState(tc, p.copy(), v.copy(), q.copy(),
+                            bool(np.all(np.isfinite(v)) and np.all(np.isfinite(p))))
 
     def _setpoint(self, t: float) -> tuple[np.ndarray, int, int]:
         if self.state == "table" and self.table is not None:
@@ -228,4 +281,5 @@ class FccCore:
             "table_iteration": self.table.iteration if self.table else None,
             "last_setpoint": None if last is None else [float(v) for v in last["position"]],
             "rejected_commands": self.rejected_commands,
+            **self.controller.status(),
         }

@@ -27,6 +27,8 @@ import time
 
 import numpy as np
 
+from fcc.controllers import NAMES as CONTROLLERS
+from fcc.controllers import VehicleModel
 from fcc.core import Action, CommandError, FccConfig, FccCore, FcuDigest
 from fcu_sim.physics.rotation import quat_to_euler
 from learnfly import messages as msg
@@ -43,7 +45,10 @@ class FccProcess:
         self.args = args
         self.core = FccCore(FccConfig(args.vehicle, args.body or args.vehicle,
                                       gcs_timeout=args.gcs_timeout,
-                                      gcs_land_timeout=args.gcs_land_timeout))
+                                      gcs_land_timeout=args.gcs_land_timeout,
+                                      controller=args.controller,
+                                      model=VehicleModel.load(args.model or args.vehicle,
+                                                              args.profile)))
         self.clock = SimClock(args.speed)
         self.inbox: queue.Queue = queue.Queue()
         self.jobs: queue.Queue = queue.Queue()
@@ -97,7 +102,7 @@ class FccProcess:
             PositionBody,
             VisionPositionEstimate,
         )
-        from mavsdk.plugins.offboard import Offboard, PositionNedYaw
+        from mavsdk.plugins.offboard import Offboard
         from mavsdk.plugins.telemetry import Telemetry
 
         a = self.args
@@ -132,9 +137,8 @@ class FccProcess:
                 if math.isfinite(t):
                     self._read_fcu(t, tel)
                     for act in self.core.step(t):
-                        self._execute(act, action, offboard, mocap, PositionNedYaw,
-                                      VisionPositionEstimate, PositionBody, AngleBody, nan_cov,
-                                      pub_sp, t)
+                        self._execute(act, action, offboard, mocap, VisionPositionEstimate,
+                                      PositionBody, AngleBody, nan_cov, pub_sp, t)
                     if self.offboard_wanted and not self.offboard_active:
                         self.offboard_wanted = False
                         self.jobs.put(("offboard", lambda: self._start_offboard(offboard)))
@@ -178,16 +182,24 @@ class FccProcess:
             armed, in_air = tel.armed(), tel.in_air()
         except Exception:  # no telemetry yet
             return
-        p = pv.position
+        p, v = pv.position, pv.velocity
         mode_name = getattr(mode, "name", str(mode))
         self.core.on_fcu(t, FcuDigest(armed=bool(armed), in_air=bool(in_air), mode=mode_name,
                                       position=np.array([p.north_m, p.east_m, p.down_m]),
-                                      t=t))
+                                      velocity=np.array([v.north_m_s, v.east_m_s,
+                                                         v.down_m_s]), t=t))
         if mode_name != "OFFBOARD":
             self.offboard_active = False
 
-    def _execute(self, act: Action, action, offboard, mocap, PositionNedYaw,
-                 VisionPositionEstimate, PositionBody, AngleBody, nan_cov, pub_sp, t) -> None:
+    def _execute(self, act: Action, action, offboard, mocap, VisionPositionEstimate,
+                 PositionBody, AngleBody, nan_cov, pub_sp, t) -> None:
+        from mavsdk.plugins.offboard import (
+            AccelerationNed,
+            Attitude,
+            PositionNedYaw,
+            VelocityNedYaw,
+        )
+
         k = act.kind
         if k == "vision":
             p = act.args["position"]
@@ -198,12 +210,23 @@ class FccProcess:
             mocap.set_vision_position_estimate(est)
         elif k == "setpoint":
             p = act.args["position"]
-            yaw = act.args.get("yaw", 0.0)
-            offboard.set_position_ned(PositionNedYaw(float(p[0]), float(p[1]), float(p[2]),
-                                                     math.degrees(yaw)))
+            yaw_deg = math.degrees(act.args.get("yaw", 0.0))
+            pos = PositionNedYaw(float(p[0]), float(p[1]), float(p[2]), yaw_deg)
+            if "velocity" in act.args:  # the L1 augmentation: position + feed-forwards
+                v = np.nan_to_num(np.asarray(act.args["velocity"], dtype=float))
+                a = np.nan_to_num(np.asarray(act.args["acceleration"], dtype=float))
+                offboard.set_position_velocity_acceleration_ned(
+                    pos, VelocityNedYaw(float(v[0]), float(v[1]), float(v[2]), yaw_deg),
+                    AccelerationNed(float(a[0]), float(a[1]), float(a[2])))
+            else:
+                offboard.set_position_ned(pos)
             sent = self.core.sent[-1] if self.core.sent else {}
             pub_sp.put(msg.encode_json(t, {"j": sent.get("j", -1), "k": sent.get("k", -1),
                                            "position": list(map(float, p))}))
+        elif k == "attitude":  # MRAC: attitude + normalised thrust (SET_ATTITUDE_TARGET)
+            roll, pitch, yaw = quat_to_euler(np.asarray(act.args["q"], dtype=float))
+            offboard.set_attitude(Attitude(math.degrees(roll), math.degrees(pitch),
+                                           math.degrees(yaw), float(act.args["thrust"])))
         elif k == "offboard":
             self.offboard_wanted = True
         elif k == "arm":
@@ -231,6 +254,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                     "streams set-points (MAVSDK to the FCU, Zenoh to the GCS).")
     p.add_argument("--vehicle", default="antx", help="vehicle name (Zenoh keys)")
     p.add_argument("--body", default=None, help="mocap rigid body (default: the vehicle)")
+    p.add_argument("--controller", default="px4", choices=CONTROLLERS,
+                   help="position controller at start (the GCS can switch it in flight)")
+    p.add_argument("--model", default=None,
+                   help="vehicle file the adaptive controllers believe (default: --vehicle)")
+    p.add_argument("--profile", default=None, help="profile of that vehicle file")
     p.add_argument("--fcu", default="udpin://127.0.0.1:14540",
                    help="MAVSDK connection URL of the FCU's API link (14540 + instance)")
     p.add_argument("--zenoh-connect", action="append", default=None, metavar="ENDPOINT",

@@ -250,9 +250,11 @@ class Simulation:
     def set_mode(self, mode: NavState) -> bool:
         return self.commander.set_mode(mode, self.t)[0]
 
-    def send(self, sp: TrajectorySetpoint | AttitudeSetpoint) -> None:
-        """Send an offboard set-point through the modelled set-point link."""
-        self._link.append((self.tick + round(self.setpoint_delay / self.dt), sp))
+    def send(self, sp: TrajectorySetpoint | AttitudeSetpoint, delayed: bool = True) -> None:
+        """Send an offboard set-point through the modelled set-point link (``delayed``) or
+        straight to the commander (at its next tick)."""
+        delay = self.setpoint_delay if delayed else 0.0
+        self._link.append((self.tick + round(delay / self.dt), sp))
 
     def send_position(self, position_ned, yaw: float = math.nan) -> None:
         self.send(TrajectorySetpoint.hold(np.asarray(position_ned, dtype=float), yaw))

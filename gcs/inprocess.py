@@ -13,8 +13,10 @@ import math
 
 import numpy as np
 
+from fcc.controllers import VehicleModel
 from fcc.core import Action, FccConfig, FccCore, FcuDigest
-from fcu_sim.commander import LandedState, NavState
+from fcu_sim.commander import AttitudeSetpoint, LandedState, NavState
+from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.harness import Simulation
 from fcu_sim.physics.rotation import quat_to_euler
 from fcu_sim.physics.sensors import PositionSample
@@ -35,7 +37,8 @@ class InProcessArena:
         self.sim.vision_enabled = False  # the FCU sees the arena's mocap, through the FCC
         body = next((b for b, v in self.arena.bodies.items() if v == vehicle), vehicle)
         self.mocap = MocapEmulator(self.arena.mocap, [body], seed=seed + 1)
-        self.fcc = FccCore(fcc or FccConfig(vehicle, body))
+        self.fcc = FccCore(fcc or FccConfig(vehicle, body,
+                                            model=VehicleModel.load(vehicle, profile)))
         self.body = body
         self._want_offboard = False
         self.gcs_alive = True  # the GCS heartbeats at 10 Hz while this is True
@@ -69,7 +72,7 @@ class InProcessArena:
         self.fcc.on_fcu(t, FcuDigest(armed=sim.armed,
                                      in_air=sim.landed_state != LandedState.ON_GROUND,
                                      mode=sim.nav_state.name, position=est.position,
-                                     yaw=est.yaw, t=t))
+                                     velocity=est.velocity, yaw=est.yaw, t=t))
         for action in self.fcc.step(t):
             self._execute(action)
         if self._want_offboard and sim.nav_state != NavState.OFFBOARD:
@@ -82,7 +85,16 @@ class InProcessArena:
             sim.autopilot.on_position_fix(
                 PositionSample(a.args["capture_time"], a.args["position"], yaw), "vision")
         elif a.kind == "setpoint":
-            sim.send_position(a.args["position"], a.args.get("yaw", math.nan))
+            nan3 = np.full(3, math.nan)
+            sim.send(TrajectorySetpoint(np.asarray(a.args["position"], dtype=float),
+                                        np.asarray(a.args.get("velocity", nan3), dtype=float),
+                                        np.asarray(a.args.get("acceleration", nan3), dtype=float),
+                                        a.args.get("yaw", math.nan)))
+        elif a.kind == "attitude":
+            # attitude set-points come from the FCC on the drone, over the serial link:
+            # the arena's transport delay of the position set-points does not apply
+            sim.send(AttitudeSetpoint(np.asarray(a.args["q"], dtype=float),
+                                      float(a.args["thrust"])), delayed=False)
         elif a.kind == "offboard":
             self._want_offboard = True
         elif a.kind == "arm":

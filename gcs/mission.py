@@ -21,7 +21,7 @@ from learnfly.trajectory import EightShape
 
 CONTROLLERS = ("px4", "mrac", "mrac-hedging", "l1")
 ALGORITHMS = ("s-ilc", "k-ilc", "none")
-MODEL_SOURCES = ("thesis", "identified", "file")
+MODEL_SOURCES = ("thesis", "identified")
 BETWEEN = ("hover", "land")
 
 
@@ -168,10 +168,7 @@ def load_mission(path: str | Path) -> Mission:
     cons.finish()
     md = ls.section("model", {"source": "thesis"})
     model = md.text("source", choices=MODEL_SOURCES)
-    model_file = md.raw("file", None)
-    if model == "file" and not (isinstance(model_file, str) and
-                                (path.parent / model_file).is_file()):
-        raise md.error("file", f"= {model_file!r}: the model file must exist with source: file")
+    model_file = None
     md.finish()
     ls.finish()
     learning = Learning(algorithm, iterations, t_ilc, W_e, W_du, W_u, P0, R, Q, accel_max,

@@ -157,6 +157,41 @@ class MissionRunner:
         Y_d = self.m.trajectory.position(t_out - t_s)[:, :2]
         return Trial(j, t_s, U.copy(), Y, Y_d, e_pos(Y, Y_d))
 
+    IDENT_SECONDS = 40.0  # length of the identification excitation
+    IDENT_OMEGAS = (0.3, 0.6, 1.0, 1.5, 2.2, 3.1, 4.5, 6.3)  # rad/s, the eight's band
+    IDENT_AMPLITUDE = 0.12  # m per line and axis
+
+    def identify(self, n_samples: int):
+        """Identification flight (§9.4.3): a multisine set-point table about the start on
+        both axes, then a second-order model with delay fitted to the North axis
+        (``gcs.learning.sysid``), used for both axes (G_x = G_y). Returns the lifted model
+        and the identified model."""
+        from gcs.learning.sysid import identify
+
+        link, t_ilc = self.link, self.m.learning.t_ilc
+        start = self.m.trajectory.start
+        self.settle_at(start)
+        n = int(self.IDENT_SECONDS / t_ilc)
+        tk = np.arange(n) * t_ilc
+        rng = np.random.default_rng(self.m.seed + 99)
+        ex = np.zeros((n, 2))
+        for a in range(2):
+            for w in self.IDENT_OMEGAS:
+                ex[:, a] += self.IDENT_AMPLITUDE * np.sin(w * tk + rng.uniform(0, 2 * np.pi))
+        ramp = np.clip(tk / 2.0, 0.0, 1.0) * np.clip((tk[-1] - tk) / 2.0, 0.0, 1.0)
+        U = start[:2] + ex * ramp[:, None]
+        self.say(f"[{link.now():7.2f} s] identification flight: {self.IDENT_SECONDS:g} s of "
+                 f"multisine set-points on {len(self.IDENT_OMEGAS)} lines, 0.3-6.3 rad/s")
+        t_s = link.now() + self.LEAD
+        link.command({"cmd": "table", "t_ilc": t_ilc, "U": U.tolist(), "start": t_s,
+                      "hold_down": -self.m.trajectory.altitude, "yaw": 0.0, "iteration": -1})
+        link.advance(t_s + tk[-1] + 0.2 - link.now())
+        t, p = link.frames_since(t_s - 0.1)
+        y = np.interp(t_s + tk, t, p[:, 0]) - start[0]
+        model = identify(U[:, 0] - start[0], y, t_ilc, order=2, max_delay=15)
+        self.say(f"          identified (North, fit {model.fit:.1f} %): {model.report()}")
+        return model.lifted(n_samples, n_axes=2), model
+
     def _wait(self, predicate, timeout: float, what: str) -> None:
         t_end = self.link.now() + timeout
         while not predicate():
@@ -169,13 +204,20 @@ class MissionRunner:
     def run(self, model: LiftedModel | None = None) -> RunResult:
         m, lp = self.m, self.m.learning
         N = int(round(m.trajectory.duration / lp.t_ilc)) + 1
+        self.take_off()
+        if m.controller != "px4":
+            self.say(f"[{self.link.now():7.2f} s] position controller: {m.controller}")
+        self.link.command({"cmd": "controller", "name": m.controller})
+        if model is None and lp.model == "identified":
+            model, ident = self.identify(N)
+            if self.flightlog is not None:
+                self.flightlog.event(self.link.now(), f"identified model: {ident.report()}")
         model = model or thesis_model(m, N)
         learner = make_learner(m, model)
         result = RunResult(m.name, lp.algorithm, model)
         U = m.trajectory.position(model.input_times())[:, :2]  # U_0 = the reference
-        self.take_off()
         start = m.trajectory.start
-        for j in range(max(lp.iterations, 1)):
+        for j in range(lp.iterations):
             self.settle_at(start)
             self.say(f"[{self.link.now():7.2f} s] trial j = {j}: flying {N} set-points at "
                      f"{1 / lp.t_ilc:g} Hz ({lp.algorithm})")

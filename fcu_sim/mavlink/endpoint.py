@@ -17,6 +17,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from fcu_sim.commander import NavState
+from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.mavlink import params as pcodec
 from fcu_sim.mavlink import setpoints
 from fcu_sim.mavlink.commands import run_command, set_mode
@@ -245,7 +246,7 @@ class Endpoint:
 
     # -- offboard set-points (a valid one is a keep-alive in every mode)
     def _offboard(self, sp, reason: str, t: float) -> None:
-        if sp is not None and self.sim.setpoint_delay > 0:
+        if isinstance(sp, TrajectorySetpoint) and self.sim.setpoint_delay > 0:
             # the arena's transport chain (Wi-Fi, ROS, serial) modelled by --setpoint-delay:
             # the set-point reaches the commander that much later (checked on delivery)
             self.sim.send(sp)
