@@ -17,6 +17,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m ruff check .
+	$(PY) -c "from fcu_sim.harness import compile_kernels; compile_kernels()"  # fill numba's cache once
 	$(PY) -m pytest -q -n 2
 
 bench: $(STAMP)

@@ -56,6 +56,7 @@ class FccProcess:
         self.offboard_wanted = False
         self.offboard_active = False
         self._events_logged = 0
+        self._failed = 0
 
     # ---- Zenoh callbacks (other threads: only enqueue) --------------------------------
     def _on_mocap(self, sample) -> None:
@@ -137,8 +138,14 @@ class FccProcess:
                 if math.isfinite(t):
                     self._read_fcu(t, tel)
                     for act in self.core.step(t):
-                        self._execute(act, action, offboard, mocap, VisionPositionEstimate,
-                                      PositionBody, AngleBody, nan_cov, pub_sp, t)
+                        try:
+                            self._execute(act, action, offboard, mocap, VisionPositionEstimate,
+                                          PositionBody, AngleBody, nan_cov, pub_sp, t)
+                        except Exception as exc:  # MAVSDK raises on a lost link: keep going
+                            self._failed += 1
+                            if self._failed in (1, 10, 100, 1000) or self._failed % 10000 == 0:
+                                log.warning("%s not sent (%d so far): %s", act.kind,
+                                            self._failed, exc)
                     if self.offboard_wanted and not self.offboard_active:
                         self.offboard_wanted = False
                         self.jobs.put(("offboard", lambda: self._start_offboard(offboard)))

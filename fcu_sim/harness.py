@@ -276,3 +276,21 @@ class Simulation:
         self.stream_position(lambda t: hold, rate_hz, yaw)
         self.run(self.setpoint_delay + 0.2)
         return self.set_mode(NavState.OFFBOARD)
+
+
+def compile_kernels(vehicle: str = "antx") -> float:
+    """Fly a short throw-away flight so that every jitted kernel is compiled (and cached by
+    numba) before a real-time loop starts: a first compilation mid-flight would stall the
+    simulation for seconds. Returns the wall seconds it took."""
+    import time
+
+    w0 = time.perf_counter()
+    sim = Simulation.create(vehicle, seed=0)
+    sim.arm(force=True)
+    sim.takeoff(1.0)
+    sim.run(1.5)
+    sim.start_offboard()
+    sim.run(0.5)
+    sim.send_attitude(sim.body.quaternion.copy(), sim.vehicle.hover_thrust)
+    sim.run(0.2)
+    return time.perf_counter() - w0

@@ -177,10 +177,12 @@ class FcuSimProcess:
 
     # ---- set-up -----------------------------------------------------------------------
     def setup(self) -> None:
-        from fcu_sim.harness import Simulation
+        from fcu_sim.harness import Simulation, compile_kernels
         from fcu_sim.params import ParamError
 
         a = self.args
+        took = compile_kernels(a.vehicle)  # before the real-time loop: no mid-flight stall
+        log.info("kernels ready in %.1f s (compiled once, then cached)", took)
         self.sim = Simulation.create(a.vehicle, a.profile, seed=a.seed, noise=not a.no_noise,
                                      setpoint_delay=_setpoint_delay(a))
         params = self.sim.params
