@@ -135,6 +135,38 @@ def _is_number(text: str) -> bool:
         return False
 
 
+def parse_learning(ls: Section, iterations: int | None = None, algorithm: str | None = None,
+                   model_sources: tuple[str, ...] = MODEL_SOURCES,
+                   algorithms: tuple[str, ...] = ALGORITHMS) -> Learning:
+    """The ``learning`` section (also used by the transfer mission's source and target).
+
+    ``iterations`` given: the section has no ``iterations`` field (the caller knows it);
+    ``algorithm`` given: its default.
+    """
+    algorithm = ls.text("algorithm", algorithm if algorithm else ..., choices=algorithms)
+    if iterations is None:
+        iterations = ls.integer("iterations", 3, min=0, max=100)
+    t_ilc = ls.number("t_ilc", 0.05, min=0.005, max=0.5)
+    w = ls.section("weights", {})
+    W_e, W_du, W_u = (w.number("W_e", 1.0, min=0.0), w.number("W_du", 0.01, min=0.0),
+                      w.number("W_u", 0.0, min=0.0))
+    w.finish()
+    sm = ls.section("smoother", {})
+    P0 = sm.number("P0", 0.1, min=0.0, min_exclusive=True)
+    R = sm.number("R", 0.01, min=0.0, min_exclusive=True)
+    Q = sm.number("Q", 0.1, min=0.0, min_exclusive=True)
+    sm.finish()
+    cons = ls.section("constraints", {})
+    accel_max = cons.number("accel_max", None, min=0.0, min_exclusive=True)
+    cons.finish()
+    md = ls.section("model", {"source": "thesis"})
+    model = md.text("source", "thesis", choices=model_sources)
+    md.finish()
+    ls.finish()
+    return Learning(algorithm, iterations, t_ilc, W_e, W_du, W_u, P0, R, Q, accel_max,
+                    model, None)
+
+
 def load_mission(path: str | Path) -> Mission:
     """Load and validate a mission file; raise :class:`ConfigError` naming the field."""
     path = Path(path)
@@ -150,29 +182,7 @@ def load_mission(path: str | Path) -> Mission:
         raise s.error("arena", f"could not be loaded: {exc}") from exc
     trajectory = _trajectory(s.section("trajectory"), path.parent)
     controller = s.text("controller", "px4", choices=CONTROLLERS)
-    ls = s.section("learning")
-    algorithm = ls.text("algorithm", choices=ALGORITHMS)
-    iterations = ls.integer("iterations", 3, min=0, max=100)
-    t_ilc = ls.number("t_ilc", 0.05, min=0.005, max=0.5)
-    w = ls.section("weights", {})
-    W_e, W_du, W_u = (w.number("W_e", 1.0, min=0.0), w.number("W_du", 0.01, min=0.0),
-                      w.number("W_u", 0.0, min=0.0))
-    w.finish()
-    sm = ls.section("smoother", {})
-    P0 = sm.number("P0", 0.1, min=0.0, min_exclusive=True)
-    R = sm.number("R", 0.01, min=0.0, min_exclusive=True)
-    Q = sm.number("Q", 0.1, min=0.0, min_exclusive=True)
-    sm.finish()
-    cons = ls.section("constraints", {})
-    accel_max = cons.number("accel_max", None, min=0.0, min_exclusive=True)
-    cons.finish()
-    md = ls.section("model", {"source": "thesis"})
-    model = md.text("source", choices=MODEL_SOURCES)
-    model_file = None
-    md.finish()
-    ls.finish()
-    learning = Learning(algorithm, iterations, t_ilc, W_e, W_du, W_u, P0, R, Q, accel_max,
-                        model, model_file)
+    learning = parse_learning(s.section("learning"))
     st = s.section("settle", {})
     settle_tol = st.number("tolerance", 0.05, min=0.005, max=1.0)
     settle_hold = st.number("hold", 1.0, min=0.0, max=30.0)

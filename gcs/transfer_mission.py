@@ -28,7 +28,14 @@ from pathlib import Path
 
 from fcu_sim.vehicle import available_vehicles, load_vehicle
 from gcs.arena import load_arena
-from gcs.mission import CONTROLLERS, Learning, Mission, _check_safety, _trajectory
+from gcs.mission import (
+    CONTROLLERS,
+    Learning,
+    Mission,
+    _check_safety,
+    _trajectory,
+    parse_learning,
+)
 from gcs.transfer import Plant
 from learnfly.config import ConfigError, Section, load_yaml
 
@@ -79,26 +86,9 @@ class TransferMission:
 
 
 def _learning(ls: Section, iterations: int) -> Learning:
-    algorithm = ls.text("algorithm", "s-ilc", choices=ALGORITHMS)
-    t_ilc = ls.number("t_ilc", 0.05, min=0.005, max=0.5)
-    w = ls.section("weights", {})
-    W_e, W_du, W_u = (w.number("W_e", 1.0, min=0.0), w.number("W_du", 0.01, min=0.0),
-                      w.number("W_u", 0.0, min=0.0))
-    w.finish()
-    sm = ls.section("smoother", {})
-    P0 = sm.number("P0", 0.1, min=0.0, min_exclusive=True)
-    R = sm.number("R", 0.01, min=0.0, min_exclusive=True)
-    Q = sm.number("Q", 0.1, min=0.0, min_exclusive=True)
-    sm.finish()
-    cons = ls.section("constraints", {})
-    accel_max = cons.number("accel_max", None, min=0.0, min_exclusive=True)
-    cons.finish()
-    md = ls.section("model", {"source": "thesis"})
-    md.text("source", "thesis", choices=("thesis",))  # each vehicle's identified loop
-    md.finish()
-    ls.finish()
-    return Learning(algorithm, iterations, t_ilc, W_e, W_du, W_u, P0, R, Q, accel_max,
-                    "thesis", None)
+    # each vehicle flies with its own identified loop (eqs. 10.12 / 10.13)
+    return parse_learning(ls, iterations, algorithm="s-ilc", model_sources=("thesis",),
+                          algorithms=ALGORITHMS)
 
 
 def _vehicle(s: Section) -> tuple[str, str | None, str]:
