@@ -5,17 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
-
-
-@njit(cache=True)
-def biquad_apply(sample, d1, d2, b0, b1, b2, a1, a2):
-    """One step of a direct-form-II biquad on a vector; updates ``d1``, ``d2`` in place."""
-    d0 = sample - d1 * a1 - d2 * a2
-    out = d0 * b0 + d1 * b1 + d2 * b2
-    d2[:] = d1
-    d1[:] = d0
-    return out
 
 
 class LowPass2p:
@@ -58,7 +47,11 @@ class LowPass2p:
             return sample
         if not self._initialised:
             return self.reset(sample)
-        return biquad_apply(sample, self.d1, self.d2, self.b0, self.b1, self.b2, self.a1, self.a2)
+        d0 = sample - self.d1 * self.a1 - self.d2 * self.a2
+        out = d0 * self.b0 + self.d1 * self.b1 + self.d2 * self.b2
+        self.d2 = self.d1
+        self.d1 = d0
+        return out
 
 
 class LowPass1p:
