@@ -57,6 +57,7 @@ class FccProcess:
         self.offboard_active = False
         self._events_logged = 0
         self._failed = 0
+        self._offboard_retry_at = 0.0
 
     # ---- Zenoh callbacks (other threads: only enqueue) --------------------------------
     def _on_mocap(self, sample) -> None:
@@ -146,8 +147,10 @@ class FccProcess:
                             if self._failed in (1, 10, 100, 1000) or self._failed % 10000 == 0:
                                 log.warning("%s not sent (%d so far): %s", act.kind,
                                             self._failed, exc)
-                    if self.offboard_wanted and not self.offboard_active:
+                    if self.offboard_wanted and not self.offboard_active and \
+                            time.monotonic() >= self._offboard_retry_at:
                         self.offboard_wanted = False
+                        self._offboard_retry_at = time.monotonic() + 0.2  # no request flood
                         self.jobs.put(("offboard", lambda: self._start_offboard(offboard)))
                     while len(self.core.events) > self._events_logged:
                         log.info("event: %s", self.core.events[self._events_logged])

@@ -59,20 +59,31 @@ def _wait_line(proc, text: str, timeout: float) -> list[str]:
     raise AssertionError(f"{text!r} not seen; output:\n{''.join(lines)}")
 
 
-def _states(mav, seconds: float) -> list[tuple[float, int, bool, float]]:
-    """(wall, custom_mode, armed, down) for ``seconds`` of wall time."""
+def _states(mav, wall_limit: float) -> list[tuple[float, int, bool]]:
+    """Heartbeats as (sim time, custom_mode, armed) until the vehicle has landed and
+    disarmed (or ``wall_limit`` wall seconds pass: only a bound, never asserted). The sim
+    time is that of the newest LOCAL_POSITION_NED (time_boot_ms)."""
     out = []
-    down = float("nan")
-    end = time.monotonic() + seconds
+    t_sim = float("nan")
+    end = time.monotonic() + wall_limit
     while time.monotonic() < end:
         m = mav.recv_match(type=["HEARTBEAT", "LOCAL_POSITION_NED"], blocking=True, timeout=0.5)
         if m is None:
             continue
         if m.get_type() == "LOCAL_POSITION_NED":
-            down = m.z
-        elif m.get_srcComponent() == 1:
-            out.append((time.monotonic(), m.custom_mode, bool(m.base_mode & 128), down))
+            t_sim = m.time_boot_ms / 1000.0
+        elif m.get_srcComponent() == 1 and t_sim == t_sim:
+            out.append((t_sim, m.custom_mode, bool(m.base_mode & 128)))
+            if any(c == LAND for _, c, _ in out) and not out[-1][2]:
+                break
     return out
+
+
+def _drain(mav) -> None:
+    """Drop what queued in the socket while the test was busy (the queue fills and newer
+    datagrams are lost, so stale messages would tell the wrong story)."""
+    while mav.recv_match(blocking=False) is not None:
+        pass
 
 
 def _cleanup(run: Path, proc) -> None:
@@ -94,24 +105,29 @@ def test_kill_gcs_mid_flight_fcc_holds_then_lands(tmp_path):
         time.sleep(1.0)
         proc.send_signal(signal.SIGKILL)  # the GCS dies mid-trial
         proc.wait()
-        killed_at = time.monotonic()
-        states = _states(mav, 20.0)  # 40 s of sim time at --speed 2
-        modes = [(w - killed_at, c, a) for w, c, a, _ in states]
-        print("after the GCS died:", [(round(dt, 1), c, a) for dt, c, a in modes])
-        # the FCC holds (still OFFBOARD, streaming its hold point), then lands after its
-        # 10 s GCS timeout (5 s of wall here) and the FCU disarms after the touchdown
-        assert any(c == OFFBOARD for dt, c, _ in modes if 1.0 < dt < 4.0)
-        land = [dt for dt, c, _ in modes if c == LAND]
-        assert land and 4.0 < land[0] < 7.0, modes[:5]
-        assert not modes[-1][2], "still armed 40 s after the GCS died"
+        text = ""
+        for _ in range(60):  # the FCC's log says when it noticed, in sim time
+            text = (run / "fcc.log").read_text()
+            if "GCS lost: holding" in text:
+                break
+            time.sleep(0.25)
+        t_lost = float(re.search(r"event: ([0-9.]+) GCS lost: holding", text).group(1))
+        t_kill = t_lost - 1.1  # gcs_timeout = 1 s, plus one 0.1 s heartbeat period
+        _drain(mav)
+        states = _states(mav, 60.0)
+        print("after the GCS died (sim s, mode, armed):",
+              [(round(t - t_kill, 1), c, a) for t, c, a in states if t > t_kill - 1])
+        # the FCC holds (still OFFBOARD, streaming its hold point) until its 10 s GCS
+        # timeout, then lands; the FCU disarms after the touchdown (all in sim time)
+        # (t_kill is known to ~0.2 s: the FCC's clock and its 0.1 s heartbeat period)
+        hold = [c for t, c, _ in states if t_lost + 0.5 < t < t_kill + 9.0]
+        assert hold and all(c == OFFBOARD for c in hold)
+        land = [t for t, c, _ in states if c == LAND]
+        assert land and t_kill + 9.0 < land[0] < t_kill + 12.0  # 1 Hz heartbeats
+        assert not states[-1][2], "not disarmed after the landing"
         log = read_log(run / "run.mcap")
         assert not log.complete  # killed: no footer, yet it opens
         last = log.topics["/world/antx/truth"].t.max()
-        # the FCC noticed the silence gcs_timeout = 1 s (+ one 0.1 s heartbeat) after the
-        # kill; its log says when, in sim time: so the kill happened at t_lost - 1.1 +- 0.1
-        text = (run / "fcc.log").read_text()
-        t_lost = float(re.search(r"event: ([0-9.]+) GCS lost: holding", text).group(1))
-        t_kill = t_lost - 1.1
         print(f"kill -9 of the GCS at sim ~{t_kill:.2f} s; last truth in its MCAP at "
               f"{last:.2f} s: lost {t_kill - last:.2f} s")
         assert t_kill - last <= 0.25 + 0.1  # issue 4 acceptance 2 (+ the kill-time estimate)
@@ -125,18 +141,21 @@ def test_kill_gcs_mid_flight_fcc_holds_then_lands(tmp_path):
 def test_kill_fcc_mid_flight_fcu_failsafe_lands(tmp_path):
     proc, run, mav = _fly(tmp_path, 85)
     try:
-        _wait_line(proc, "trial j = 0: flying", 90.0)
+        lines = _wait_line(proc, "trial j = 0: flying", 90.0)
         pids = json.loads((run / "pids.json").read_text())
         os.kill(pids["fcc"], signal.SIGKILL)  # the companion computer dies
-        killed_at = time.monotonic()
-        states = _states(mav, 15.0)
-        modes = [(w - killed_at, c, a) for w, c, a, _ in states]
+        t_kill = float(re.search(r"\[\s*([0-9.]+) s\] trial j = 0", lines[-1]).group(1))
+        _drain(mav)
+        states = _states(mav, 60.0)
         # offboard lost after COM_OF_LOSS_T = 1 s; the vision (forwarded by the FCC) is
         # lost too, so after EKF2_NOAID_TOUT = 1 s the FCU descends (AUTO.LAND) and lands
-        left = [dt for dt, c, _ in modes if c != OFFBOARD]
-        assert left and left[0] < 2.0
-        assert any(c == LAND for _, c, _ in modes)
-        assert not modes[-1][2]
+        land = [t for t, c, _ in states if c == LAND]
+        print(f"after the FCC died at sim ~{t_kill:.2f} s (sim s, mode, armed):",
+              [(round(t, 1), c, a) for t, c, a in states])
+        # within a few sim seconds of the kill (1 Hz heartbeats; the exact failsafe timings
+        # are pinned in sim time by tests/mavlink/test_offboard.py)
+        assert land and t_kill < land[0] <= t_kill + 4.0
+        assert not states[-1][2], "not disarmed after the landing"
         proc.send_signal(signal.SIGKILL)
         proc.wait()
         log = read_log(run / "run.mcap")
