@@ -85,3 +85,13 @@ def test_table_trajectory_from_csv(tmp_path):
     m = load_mission(path)
     assert m.trajectory.duration == 8.0
     assert m.trajectory.position([3.0])[0].tolist() == [1.0, 0.5, -1.5]
+
+
+@pytest.mark.parametrize("command", [["--help"], ["fly", "--help"], ["mocap", "--help"],
+                                     ["up", "--help"], ["review", "--help"],
+                                     ["transfer", "--help"]])
+def test_every_gcs_command_has_help(command, capsys):
+    with pytest.raises(SystemExit) as exc:
+        gcs_main(command)
+    assert exc.value.code == 0
+    assert "usage:" in capsys.readouterr().out
