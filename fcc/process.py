@@ -61,19 +61,15 @@ class FccProcess:
 
     # ---- Zenoh callbacks (other threads: only enqueue) --------------------------------
     def _on_mocap(self, sample) -> None:
-        try:
-            m = msg.decode_mocap(bytes(sample.payload.to_bytes()))
-        except PayloadError as exc:
-            log.warning("bad mocap message: %s", exc)
+        m = msg.receive(sample, msg.decode_mocap, "mocap", log)
+        if m is None:
             return
         self.clock.observe(m["capture_time"])
         self.inbox.put(("mocap", m))
 
     def _on_command(self, sample) -> None:
-        try:
-            cmd = msg.decode_json(bytes(sample.payload.to_bytes()))
-        except PayloadError as exc:
-            log.warning("bad command message: %s", exc)
+        cmd = msg.receive(sample, msg.decode_json, "command", log)
+        if cmd is None:
             return
         self.inbox.put(("command", cmd))
 

@@ -21,7 +21,7 @@ from gcs.arena import load_arena
 from gcs.mocap import MocapEmulator, TruthSample
 from learnfly import messages as msg
 from learnfly.config import ConfigError
-from learnfly.payloads import PayloadError, decode, truth_key
+from learnfly.payloads import truth_key
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
 log = logging.getLogger("mocap")
@@ -56,10 +56,8 @@ class MocapNode:
         pub = self.pubs[body]
 
         def on_truth(sample) -> None:
-            try:
-                _, m = decode(bytes(sample.payload.to_bytes()))
-            except PayloadError as exc:
-                log.warning("bad truth message for %s: %s", body, exc)
+            m = msg.receive(sample, msg.decode_truth, f"truth ({body})", log)
+            if m is None:
                 return
             t = m["t"]
             with self._lock:

@@ -23,7 +23,7 @@ from gcs.flightlog import FlightLog
 from gcs.mocap import MocapPose
 from learnfly import messages as msg
 from learnfly.clock import SimClock
-from learnfly.payloads import PayloadError, decode, truth_key
+from learnfly.payloads import truth_key
 from learnfly.transport import DEFAULT_ENDPOINT, open_session
 
 log = logging.getLogger("gcs")
@@ -90,10 +90,8 @@ class GcsNode:
 
     # ---- callbacks ------------------------------------------------------------------
     def _on_truth(self, sample) -> None:
-        try:
-            _, m = decode(bytes(sample.payload.to_bytes()))
-        except PayloadError as exc:
-            log.warning("bad truth message: %s", exc)
+        m = msg.receive(sample, msg.decode_truth, "truth", log)
+        if m is None:
             return
         t = m["t"]
         self.clock.observe(t)
@@ -104,10 +102,8 @@ class GcsNode:
                                    m["velocity"], m["rates"], flags=m["flags"])
 
     def _on_mocap(self, sample) -> None:
-        try:
-            m = msg.decode_mocap(bytes(sample.payload.to_bytes()))
-        except PayloadError as exc:
-            log.warning("bad mocap message: %s", exc)
+        m = msg.receive(sample, msg.decode_mocap, "mocap", log)
+        if m is None:
             return
         f = MocapPose(self.body, m["capture_time"], np.array(m["position"]),
                       np.array(m["quaternion"]), bool(m["valid"]))
@@ -120,10 +116,8 @@ class GcsNode:
                                    t_publish=t_now if math.isfinite(t_now) else None)
 
     def _on_status(self, sample) -> None:
-        try:
-            m = msg.decode_json(bytes(sample.payload.to_bytes()))
-        except PayloadError as exc:
-            log.warning("bad status message: %s", exc)
+        m = msg.receive(sample, msg.decode_json, "status", log)
+        if m is None:
             return
         with self._lock:
             self.status = m
@@ -132,9 +126,8 @@ class GcsNode:
                 self.log.log_status(self.vehicle, m["t"], m)
 
     def _on_setpoint(self, sample) -> None:
-        try:
-            m = msg.decode_json(bytes(sample.payload.to_bytes()))
-        except PayloadError:
+        m = msg.receive(sample, msg.decode_json, "set-point", log)
+        if m is None:
             return
         if self.log is not None and m.get("t") is not None:
             with self._lock:

@@ -12,7 +12,9 @@ JSON messages carry ``"v"`` (schema version) and ``"t"`` (sim time, s).
 from __future__ import annotations
 
 import json
+import logging
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -100,3 +102,22 @@ def decode_json(raw: bytes) -> dict[str, Any]:
     if not isinstance(msg, dict) or msg.get("v") != JSON_VERSION:
         raise PayloadError(f"JSON message without version {JSON_VERSION}: {str(msg)[:80]}")
     return msg
+
+
+def receive(sample, decoder: Callable[[bytes], dict[str, Any]], what: str,
+            log: logging.Logger) -> dict[str, Any] | None:
+    """Decode a Zenoh sample's payload; a bad one is logged (naming ``what``) and dropped."""
+    try:
+        return decoder(bytes(sample.payload.to_bytes()))
+    except PayloadError as exc:
+        log.warning("bad %s message: %s", what, exc)
+        return None
+
+
+def decode_truth(raw: bytes) -> dict[str, Any]:
+    from learnfly.payloads import TRUTH
+
+    schema, values = decode(raw)
+    if schema is not TRUTH:
+        raise PayloadError(f"expected world.truth, got {schema.name}")
+    return values

@@ -251,20 +251,27 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     cases = cases_2_1(a.steps, a.seed, not a.no_noise)
     results = run_map(run_stair, cases, workers=a.workers)
-    print("Table 2.1 (SITL antx ch2, stair a*[0,1,2,1,0,-1,-2,-1,0] m in x and y, 5 s "
-          "holds); e^P of eq. (2.25)")
-    print(format_rows(results, THESIS_2_1))
+    report(results, "Table 2.1 (SITL antx ch2, stair a*[0,1,2,1,0,-1,-2,-1,0] m in x and y, "
+           "5 s holds); e^P of eq. (2.25)", THESIS_2_1, a.steps, "hedging g300",
+           None if a.no_figures else a.out, "fig2_3-2_6")
+    return 0
+
+
+def report(results, title: str, thesis, steps, hedging: str, out, figures: str) -> None:
+    """Print the table next to the thesis, the per-step verdict, and save the figures
+    (``out`` None: no figures). Shared by Tables 2.1 and 2.2."""
+    print(title)
+    print(format_rows(results, thesis))
     print("(late p2p x: peak-to-peak of x - x_i over the last 5 s, a steady oscillation)")
     by = {r.case.name: r for r in results}
-    for s in a.steps:
-        h, m = by[f"hedging g300 a={s:g}"], by[f"standard g100 a={s:g}"]
+    for s in steps:
+        h, m = by[f"{hedging} a={s:g}"], by[f"standard g100 a={s:g}"]
         ok = h.peak < m.peak and h.rms < m.rms
         print(f"  a = {s:g} m: hedging better on peak and RMS: {'yes' if ok else 'NO'}")
-    if not a.no_figures:
+    if out is not None:
         doc = [r for r in results if math.isclose(r.case.step, DOCUMENTED_STEP)] or results[:3]
-        for path in save_figures(a.out, doc, "fig2_3-2_6"):
+        for path in save_figures(out, doc, figures):
             print(f"  wrote {path}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -16,13 +16,12 @@ gamma = 300, and writes Figs. 2.8-2.11-style PNGs for the documented stair.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
 from fcc.adaptive.mrac import MracDesign
 from learnfly.parallel import run_map
-from studies.table_2_1 import DOCUMENTED_STEP, Case, format_rows, run_stair, save_figures
+from studies.table_2_1 import Case, report, run_stair
 
 #: Table 2.2: (peak, RMS) of e^x [m] (experiment on the rig).
 THESIS_2_2 = {"hedging": (0.0860, 0.0275), "standard": (0.1211, 0.0428)}
@@ -59,19 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     results = run_map(run_stair, cases_2_2(a.steps, a.seed, not a.no_noise),
                       workers=a.workers)
-    print("Table 2.2 (SITL antx_2dof, stair a*[0,1,2,1,0,-1,-2,-1,0] m in x, 5 s holds); "
-          "e^x of eq. (2.28)")
-    print(format_rows(results, THESIS_2_2))
-    print("(late p2p x: peak-to-peak of x - x_i over the last 5 s, a steady oscillation)")
-    by = {r.case.name: r for r in results}
-    for s in a.steps:
-        h, m = by[f"hedging g100 a={s:g}"], by[f"standard g100 a={s:g}"]
-        ok = h.peak < m.peak and h.rms < m.rms
-        print(f"  a = {s:g} m: hedging better on peak and RMS: {'yes' if ok else 'NO'}")
-    if not a.no_figures:
-        doc = [r for r in results if math.isclose(r.case.step, DOCUMENTED_STEP)] or results[:3]
-        for path in save_figures(a.out, doc, "fig2_8-2_11"):
-            print(f"  wrote {path}")
+    report(results, "Table 2.2 (SITL antx_2dof, stair a*[0,1,2,1,0,-1,-2,-1,0] m in x, 5 s "
+           "holds); e^x of eq. (2.28)", THESIS_2_2, a.steps, "hedging g100",
+           None if a.no_figures else a.out, "fig2_8-2_11")
     return 0
 
 
