@@ -22,6 +22,7 @@ from gcs.arena import load_arena
 from gcs.launcher import Launcher
 from gcs.learning.metrics import e_pos
 from gcs.process import GcsNode, ZenohLink
+from learnfly import commands as cmds
 from learnfly.trajectory import EightShape
 
 
@@ -39,22 +40,22 @@ def fly(speed: float, instance: int, workdir: Path) -> dict:
             launcher.check()
         link = ZenohLink(node)
         link.advance(1.0)
-        link.command({"cmd": "arm"})
+        link.command(cmds.Arm())
         link.advance(1.0)
-        link.command({"cmd": "takeoff", "altitude": 2.0})
+        link.command(cmds.Takeoff(altitude=2.0))
         link.advance(6.0)
         ref = EightShape()
-        link.command({"cmd": "goto", "position": ref.start.tolist(), "yaw": 0.0})
+        link.command(cmds.Goto(position=ref.start.tolist(), yaw=0.0))
         link.advance(8.0)
         t, p = ref.sampled(0.05)
         ts = link.now() + 0.5
-        link.command({"cmd": "table", "t_ilc": 0.05, "U": p[:, :2].tolist(), "start": ts,
-                      "hold_down": -2.0, "iteration": 0})
+        link.command(cmds.Table(t_ilc=0.05, U=p[:, :2], start=ts, hold_down=-2.0,
+                                iteration=0))
         link.advance(ref.duration + 1.5)
         tm, pm = link.frames_since(ts)
         keep = tm <= ts + ref.duration
         err = e_pos(pm[keep, :2], ref.position(tm[keep] - ts)[:, :2])
-        link.command({"cmd": "land"})
+        link.command(cmds.Land())
         link.advance(8.0)
     finally:
         node.close()

@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-from fcu_sim.commander import NavState
 from fcu_sim.harness import Simulation
+from learnfly.px4 import NavState
 
 
 def prepared(vehicle: str, seed: int) -> Simulation:

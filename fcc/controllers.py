@@ -21,6 +21,7 @@ import numpy as np
 from fcc.adaptive.cascade import AdaptivePositionController, CascadeDesign, VehicleState
 from fcc.adaptive.l1 import L1Augmentation, L1Design
 from fcc.adaptive.mrac import MracDesign
+from learnfly.vehicle import load_description
 
 NAMES = ("px4", "mrac", "mrac-hedging", "l1")
 
@@ -36,11 +37,8 @@ class VehicleModel:
 
     @staticmethod
     def load(vehicle: str, profile: str | None = None) -> VehicleModel:
-        from fcu_sim.params import ParamStore
-        from fcu_sim.vehicle import load_vehicle
-
-        v = load_vehicle(vehicle, profile)
-        store = ParamStore(v.px4)
+        v = load_description(vehicle, profile)
+        store = v.param_store()
         return VehicleModel(v.body.mass, float(store["MPC_THR_HOVER"]), store.snapshot(),
                             v.setpoint_link.delay)
 

@@ -24,6 +24,8 @@ from fcc.adaptive.cascade import VehicleState
 from fcc.controllers import NAMES as CONTROLLERS
 from fcc.controllers import Controller, VehicleModel
 from fcc.setpoint_table import SetpointTable
+from learnfly import commands as cmds
+from learnfly.commands import Command, CommandError
 
 
 @dataclass(frozen=True)
@@ -62,14 +64,6 @@ class FcuDigest:
     t: float = -math.inf
 
 
-COMMANDS = ("heartbeat", "arm", "disarm", "takeoff", "goto", "hold", "land", "table",
-            "controller")
-
-
-class CommandError(ValueError):
-    """A GCS command that the FCC refuses (unknown, malformed, non-finite)."""
-
-
 class FccCore:
     def __init__(self, config: FccConfig):
         self.config = config
@@ -101,30 +95,51 @@ class FccCore:
     def on_fcu(self, t: float, digest: FcuDigest) -> None:
         self.fcu = digest
 
-    def on_command(self, t: float, cmd: dict[str, Any]) -> None:
-        """A GCS command (a dict with ``cmd`` and its fields). Raises CommandError."""
+    def on_command(self, t: float, cmd: Command) -> None:
+        """A GCS command (already validated by :mod:`learnfly.commands`). Raises
+        :class:`CommandError` when the FCC refuses it in its present state."""
         self.last_gcs = t
         if self.gcs_lost:
             self.gcs_lost = False
             self.events.append(f"{t:.2f} GCS back: taking commands again")
-        kind = cmd.get("cmd")
-        if kind not in COMMANDS:
-            self.rejected_commands += 1
-            raise CommandError(f"unknown command {kind!r} (known: {', '.join(COMMANDS)})")
         try:
-            getattr(self, f"_cmd_{kind}")(t, cmd)
-        except (KeyError, TypeError, ValueError) as exc:
+            self._execute_command(t, cmd)
+        except (CommandError, ValueError) as exc:
             self.rejected_commands += 1
-            raise CommandError(f"command {kind!r} refused: {exc}") from exc
+            raise CommandError(f"command {cmd.kind!r} refused: {exc}") from exc
 
     # ---- commands -------------------------------------------------------------------
-    def _cmd_heartbeat(self, t, cmd) -> None:
-        pass
+    def _execute_command(self, t: float, cmd: Command) -> None:
+        match cmd:
+            case cmds.Heartbeat():
+                pass
+            case cmds.Arm():
+                self._pending.append(Action("arm"))
+            case cmds.Disarm():
+                self._pending.append(Action("disarm"))
+            case cmds.Takeoff(altitude=alt):
+                self._pending.append(Action("takeoff", {"altitude": alt}))
+                self.state = "idle"
+            case cmds.Goto(position=position, yaw=yaw):
+                self.target = np.array(position, dtype=float)
+                self.yaw = yaw
+                self._start_streaming("goto")
+            case cmds.Hold():
+                self.target = self._here()
+                self._start_streaming("hold")
+            case cmds.Land():
+                self.state = "landing"
+                self._pending.append(Action("land"))
+            case cmds.Table():
+                self._fly_table(t, cmd)
+            case cmds.SelectController(name=name):
+                self._select_controller(t, name)
+            case _:
+                raise CommandError(f"not a command: {cmd!r}")
 
-    def _cmd_controller(self, t, cmd) -> None:
-        name = cmd["name"]
+    def _select_controller(self, t: float, name: str) -> None:
         if name not in CONTROLLERS:
-            raise ValueError(f"controller {name!r}: must be one of {', '.join(CONTROLLERS)}")
+            raise CommandError(f"controller {name!r}: must be one of {', '.join(CONTROLLERS)}")
         if name != self.controller.name:
             self.controller = self._make_controller(name)
             self._next_control = -math.inf
@@ -136,41 +151,10 @@ class FccCore:
         return Controller(name, self.config.model) if self.config.model else \
             Controller("px4", VehicleModel(1.0, 0.5, {}, 0.0))
 
-    def _cmd_arm(self, t, cmd) -> None:
-        self._pending.append(Action("arm"))
-
-    def _cmd_disarm(self, t, cmd) -> None:
-        self._pending.append(Action("disarm"))
-
-    def _cmd_takeoff(self, t, cmd) -> None:
-        alt = float(cmd.get("altitude", self.config.takeoff_altitude))
-        if not (0.2 <= alt <= 10.0):
-            raise ValueError(f"altitude = {alt}, must be in [0.2, 10] m")
-        self._pending.append(Action("takeoff", {"altitude": alt}))
-        self.state = "idle"
-
-    def _cmd_goto(self, t, cmd) -> None:
-        target = np.array(cmd["position"], dtype=float)
-        if target.shape != (3,) or not np.all(np.isfinite(target)):
-            raise ValueError(f"position = {cmd['position']!r}, must be 3 finite NED numbers")
-        self.target = target
-        self.yaw = float(cmd.get("yaw", self.yaw))
-        self._start_streaming("goto")
-
-    def _cmd_hold(self, t, cmd) -> None:
-        self.target = self._here()
-        self._start_streaming("hold")
-
-    def _cmd_land(self, t, cmd) -> None:
-        self.state = "landing"
-        self._pending.append(Action("land"))
-
-    def _cmd_table(self, t, cmd) -> None:
-        table = SetpointTable(
-            t_ilc=float(cmd["t_ilc"]), U=np.asarray(cmd["U"], dtype=float),
-            start=float(cmd["start"]), interpolation=cmd.get("interpolation", "zoh"),
-            hold_down=float(cmd.get("hold_down", -self.config.takeoff_altitude)),
-            yaw=float(cmd.get("yaw", 0.0)), iteration=int(cmd.get("iteration", 0)))
+    def _fly_table(self, t: float, cmd: cmds.Table) -> None:
+        table = SetpointTable(t_ilc=cmd.t_ilc, U=cmd.U, start=cmd.start,
+                              interpolation=cmd.interpolation, hold_down=cmd.hold_down,
+                              yaw=cmd.yaw, iteration=cmd.iteration)
         self.table = table
         self.yaw = table.yaw
         self._start_streaming("table")

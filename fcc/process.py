@@ -29,10 +29,13 @@ import numpy as np
 
 from fcc.controllers import NAMES as CONTROLLERS
 from fcc.controllers import VehicleModel
-from fcc.core import Action, CommandError, FccConfig, FccCore, FcuDigest
-from fcu_sim.physics.rotation import quat_to_euler
+from fcc.core import Action, FccConfig, FccCore, FcuDigest
+from learnfly import commands as cmds
+from learnfly import keys
 from learnfly import messages as msg
 from learnfly.clock import SimClock
+from learnfly.commands import CommandError
+from learnfly.geometry import quat_to_euler
 from learnfly.payloads import PayloadError
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
@@ -68,10 +71,13 @@ class FccProcess:
         self.inbox.put(("mocap", m))
 
     def _on_command(self, sample) -> None:
-        cmd = msg.receive(sample, msg.decode_json, "command", log)
-        if cmd is None:
+        try:
+            t, cmd = cmds.decode(bytes(sample.payload.to_bytes()))
+        except cmds.CommandError as exc:
+            self.core.rejected_commands += 1
+            log.warning("bad command message: %s", exc)
             return
-        self.inbox.put(("command", cmd))
+        self.inbox.put(("command", (t, cmd)))
 
     # ---- MAVSDK worker for blocking calls ---------------------------------------------
     def _worker(self) -> None:
@@ -107,12 +113,12 @@ class FccProcess:
         session = open_session(connect=a.zenoh_connect)
         veh = a.vehicle
         body = a.body or veh
-        subs = [session.declare_subscriber(msg.mocap_key(body), self._on_mocap),
-                session.declare_subscriber(msg.command_key(veh), self._on_command)]
-        pub_status = session.declare_publisher(msg.status_key(veh))
-        pub_sp = session.declare_publisher(msg.setpoint_key(veh))
+        subs = [session.declare_subscriber(keys.mocap_key(body), self._on_mocap),
+                session.declare_subscriber(keys.command_key(veh), self._on_command)]
+        pub_status = session.declare_publisher(keys.status_key(veh))
+        pub_sp = session.declare_publisher(keys.setpoint_key(veh))
         log.info("zenoh: connected to %s; mocap %s, commands %s", a.zenoh_connect,
-                 msg.mocap_key(body), msg.command_key(veh))
+                 keys.mocap_key(body), keys.command_key(veh))
         mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
         mavsdk.add_any_connection(a.fcu)
         log.info("waiting for the FCU on %s", a.fcu)
@@ -176,8 +182,10 @@ class FccProcess:
                 self.core.on_mocap(t, m["capture_time"], np.array(m["position"]),
                                    np.array(m["quaternion"]), bool(m["valid"]))
             else:
+                t_sent, cmd = m
                 try:
-                    self.core.on_command(t if math.isfinite(t) else m.get("t", 0.0), m)
+                    self.core.on_command(t if math.isfinite(t) else
+                                         t_sent if math.isfinite(t_sent) else 0.0, cmd)
                 except CommandError as exc:
                     log.warning("%s", exc)
 

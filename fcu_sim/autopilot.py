@@ -15,16 +15,16 @@ import math
 
 import numpy as np
 
-from fcu_sim.commander import AttitudeSetpoint, Commander, Estimate, NavState
+from fcu_sim.commander import AttitudeSetpoint, Commander, Estimate
 from fcu_sim.control.allocation import QuadXAllocator
 from fcu_sim.control.attitude import AttitudeControl, thrust_to_attitude
 from fcu_sim.control.filters import LowPass1p
 from fcu_sim.control.position import PositionControl, TrajectorySetpoint
 from fcu_sim.control.rate import RateControl
 from fcu_sim.estimator import Estimator
-from fcu_sim.params import ParamStore
 from fcu_sim.physics.rotation import quat_to_dcm
 from fcu_sim.physics.sensors import PositionSample
+from learnfly.px4 import NavState, ParamStore
 
 
 class Autopilot:

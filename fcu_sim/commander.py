@@ -1,6 +1,6 @@
 """Commander core: flight modes, arming, take-off, landing, hold, offboard and failsafes.
 
-A clock-free state machine in PX4's terms (``px4-emulation.md`` §2-§3). Each position-loop
+A clock-free state machine in PX4's terms (``docs/fcu_sim.md``). Each position-loop
 tick the autopilot calls :meth:`Commander.update` with the estimate; the commander answers
 with what the controllers should track: a :class:`TrajectorySetpoint`, an
 :class:`AttitudeSetpoint`, or nothing (motors idle / off). Every refusal and failsafe is
@@ -9,7 +9,6 @@ queued as a status text for the MAVLink shell to send.
 
 from __future__ import annotations
 
-import enum
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -18,55 +17,8 @@ import numpy as np
 
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.geofence import Geofence
-from fcu_sim.params import ParamStore
 from fcu_sim.physics.rotation import euler_to_quat
-
-
-class NavState(enum.IntEnum):
-    """PX4 main modes (``custom_mode = main << 16 | sub << 24``) as (main, sub) pairs."""
-
-    MANUAL = 1
-    ALTCTL = 2
-    POSCTL = 3
-    AUTO_TAKEOFF = 4_2
-    AUTO_LOITER = 4_3
-    AUTO_MISSION = 4_4
-    AUTO_RTL = 4_5
-    AUTO_LAND = 4_6
-    ACRO = 5
-    OFFBOARD = 6
-    STABILIZED = 7
-    DESCEND = 4_7  # failsafe open-loop descent (reported as AUTO.LAND)
-
-    @property
-    def main_sub(self) -> tuple[int, int]:
-        v = int(self)
-        if v == NavState.DESCEND:
-            return 4, 6
-        return (v // 10, v % 10) if v > 9 else (v, 0)
-
-    @property
-    def custom_mode(self) -> int:
-        main, sub = self.main_sub
-        return (main << 16) | (sub << 24)
-
-    @staticmethod
-    def from_main_sub(main: int, sub: int) -> NavState | None:
-        for s in NavState:
-            if s.main_sub == (main, sub) and s is not NavState.DESCEND:
-                return s
-        if main == 4 and sub == 0:
-            return NavState.AUTO_MISSION
-        return None
-
-
-class LandedState(enum.IntEnum):
-    """MAV_LANDED_STATE."""
-
-    ON_GROUND = 1
-    IN_AIR = 2
-    TAKEOFF = 3
-    LANDING = 4
+from learnfly.px4 import LandedState, NavState, ParamStore
 
 
 @dataclass

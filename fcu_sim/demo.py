@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 
-from fcu_sim.commander import LandedState, NavState
 from fcu_sim.harness import Simulation
+from learnfly.px4 import LandedState, NavState
 from learnfly.trajectory import EightShape
 
 
@@ -44,7 +44,7 @@ def fly_eight(vehicle: str = "antx", laps: int = 1, seed: int = 0, verbose: bool
     p = np.array(log_p)
     keep = (t >= 0) & (t <= ref.duration)
     p_d = ref.position(t[keep])
-    from gcs.learning.metrics import e_pos
+    from learnfly.metrics import e_pos
 
     err = e_pos(p[keep, :2], p_d[:, :2])
     say(f"[{sim.t:6.2f} s] eight done: e_pos = {100 * err:.1f} cm (eq. 9.11, no learning yet)")

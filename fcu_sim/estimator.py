@@ -26,7 +26,6 @@ import numpy as np
 from numba import njit
 
 from fcu_sim import kalman
-from fcu_sim.params import ParamStore
 from fcu_sim.physics.rotation import (
     cross3,
     integrate_quat,
@@ -37,6 +36,7 @@ from fcu_sim.physics.rotation import (
     wrap_pi,
 )
 from fcu_sim.physics.sensors import PositionSample
+from learnfly.px4 import ParamStore
 
 G = 9.81
 EV_HPOS, EV_VPOS, EV_VEL, EV_YAW = 1, 2, 4, 8

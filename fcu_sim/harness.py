@@ -25,12 +25,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from fcu_sim.autopilot import Autopilot
-from fcu_sim.commander import AttitudeSetpoint, LandedState, NavState
+from fcu_sim.commander import AttitudeSetpoint
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.physics.quadrotor import Quadrotor, rk4_steps
 from fcu_sim.physics.rotation import quat_to_dcm, quat_to_euler
 from fcu_sim.physics.sensors import Imu, ImuParams, PositionSensor
 from fcu_sim.vehicle import Vehicle, load_vehicle
+from learnfly.px4 import LandedState, NavState
 
 
 @dataclass(frozen=True)

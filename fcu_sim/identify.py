@@ -27,10 +27,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from fcu_sim.commander import NavState
 from fcu_sim.harness import Simulation
 from fcu_sim.physics.rotation import euler_to_quat, quat_to_euler
 from fcu_sim.vehicle import load_vehicle
+from learnfly.px4 import NavState
 
 POSITION_GRID = (0.2, 0.4, 0.6, 0.8, 1.0, 1.4, 1.8, 2.2, 2.6, 3.0)  # rad/s, multiples of 0.2
 ATTITUDE_GRID = tuple(float(w) for w in (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25))  # rad/s

@@ -26,6 +26,7 @@ from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from fcu_sim.mavlink.link import LinkError, UdpLink
 from fcu_sim.mavlink.signing import SigningKeyError, load_key
+from learnfly import keys
 
 log = logging.getLogger("fcu-sim")
 IO_PERIOD = 0.004  # s of sim time: link polling, telemetry, truth (250 Hz)
@@ -178,7 +179,7 @@ class FcuSimProcess:
     # ---- set-up -----------------------------------------------------------------------
     def setup(self) -> None:
         from fcu_sim.harness import Simulation, compile_kernels
-        from fcu_sim.params import ParamError
+        from learnfly.px4 import ParamError
 
         a = self.args
         took = compile_kernels(a.vehicle)  # before the real-time loop: no mid-flight stall
@@ -230,10 +231,9 @@ class FcuSimProcess:
     def _open_zenoh(self, listen: list[str], connect: list[str]) -> None:
         """Open the Zenoh session in the background: the autopilot flies at once, and the
         truth is published from the moment the session is up (the hub may start later)."""
-        from learnfly.payloads import truth_key
         from learnfly.transport import TransportError, open_session
 
-        key_expr = truth_key(self.name)
+        key_expr = keys.truth_key(self.name)
         warned = False
         while not self.stop:
             try:

@@ -1,5 +1,5 @@
 """The whole arena in one process: fcu_sim's simulation, the GCS mocap emulator and the
-FCC core wired together on sim time, without transports (DESIGN.md principle 1: one code
+FCC core wired together on sim time, without transports (docs/architecture.md, principle 1: one code
 path, two ways to run it).
 
 The wiring mirrors the three processes: world truth -> mocap emulator -> FCC core ->
@@ -15,17 +15,19 @@ import numpy as np
 
 from fcc.controllers import VehicleModel
 from fcc.core import Action, FccConfig, FccCore, FcuDigest
-from fcu_sim.commander import AttitudeSetpoint, LandedState, NavState
+from fcu_sim.commander import AttitudeSetpoint
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.harness import Simulation
-from fcu_sim.physics.rotation import quat_to_euler
 from fcu_sim.physics.sensors import PositionSample
 from gcs.arena import Arena, load_arena
 from gcs.mocap import MocapEmulator, TruthSample
+from learnfly import commands as cmds
+from learnfly.geometry import quat_to_euler
+from learnfly.px4 import LandedState, NavState
 
 
 class InProcessArena:
-    """One vehicle in the arena, all cores in-process. ``command(dict)`` talks to the FCC
+    """One vehicle in the arena, all cores in-process. ``command(cmd)`` talks to the FCC
     as the GCS does; ``run(seconds)`` advances sim time."""
 
     TICK = 0.004  # s: truth to the cameras and the FCC loop (250 Hz)
@@ -47,7 +49,7 @@ class InProcessArena:
         self.sim.add_task(0.1, self._heartbeat, "gcs-heartbeat")
 
     # ---- GCS side -------------------------------------------------------------------
-    def command(self, cmd: dict) -> None:
+    def command(self, cmd: cmds.Command) -> None:
         self.fcc.on_command(self.sim.t, cmd)
 
     def run(self, seconds: float) -> None:
@@ -58,7 +60,7 @@ class InProcessArena:
 
     def _heartbeat(self, sim: Simulation, t: float) -> None:
         if self.gcs_alive:
-            self.fcc.on_command(t, {"cmd": "heartbeat"})
+            self.fcc.on_command(t, cmds.Heartbeat())
 
     # ---- wiring ---------------------------------------------------------------------
     def _tick(self, sim: Simulation, t: float) -> None:

@@ -12,15 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from gcs.flightlog import read_iterations
-from gcs.learning import (
-    AccelBounds,
-    KalmanILC,
-    KILCParams,
-    LiftedModel,
-    QILCWeights,
-    SILCParams,
-    SmootherILC,
-)
+from gcs.learning import LiftedModel
+from gcs.learning.factory import build_learner
 
 
 @dataclass(frozen=True)
@@ -29,24 +22,6 @@ class Relearned:
     U_next: np.ndarray  # recomputed
     U_logged: np.ndarray  # what the runner used for trial j + 1
     max_abs_diff: float
-
-
-def build_learner(algorithm: str, model: LiftedModel, params: dict):
-    """The learner of ``algorithm`` ('s-ilc' | 'k-ilc') with Table 9.1-style ``params``
-    (P0, R, Q, W_e, W_du, W_u, accel_max); None for 'none'. The runner and ``gcs learn``
-    build it here, from the mission or from the log."""
-    if algorithm == "none":
-        return None
-    weights = QILCWeights(W_e=params["W_e"], W_du=params["W_du"], W_u=params["W_u"])
-    a_max = params.get("accel_max")
-    bounds = None if a_max is None else AccelBounds(-a_max, a_max)
-    if algorithm == "s-ilc":
-        return SmootherILC(model, SILCParams(P0=params["P0"], R=params["R"], Q=params["Q"],
-                                             weights=weights), bounds)
-    if algorithm == "k-ilc":
-        return KalmanILC(model, KILCParams(P0=params["P0"], R=params["R"], Q=params["Q"],
-                                           weights=weights), bounds)
-    raise ValueError(f"unknown learning algorithm {algorithm!r}")
 
 
 def learner_from_record(rec: dict):

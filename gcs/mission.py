@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from fcu_sim.vehicle import available_vehicles
 from gcs.arena import Arena, load_arena
+from gcs.learning.factory import ALGORITHMS
 from learnfly.config import ConfigError, Section, load_yaml
 from learnfly.trajectory import EightShape
+from learnfly.vehicle import available_vehicles
 
 CONTROLLERS = ("px4", "mrac", "mrac-hedging", "l1")
-ALGORITHMS = ("s-ilc", "k-ilc", "none")
 MODEL_SOURCES = ("thesis", "identified")
 BETWEEN = ("hover", "land")
 

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fcu_sim.physics.rotation import quat_multiply
 from gcs.arena import MocapConfig
+from learnfly.geometry import quat_multiply
 
 
 @dataclass(frozen=True)

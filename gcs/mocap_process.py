@@ -19,9 +19,9 @@ import numpy as np
 
 from gcs.arena import load_arena
 from gcs.mocap import MocapEmulator, TruthSample
+from learnfly import keys
 from learnfly import messages as msg
 from learnfly.config import ConfigError
-from learnfly.payloads import truth_key
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
 log = logging.getLogger("mocap")
@@ -43,8 +43,8 @@ class MocapNode:
 
     def start(self) -> MocapNode:
         self.session = open_session(listen=self.listen)
-        self.pubs = {b: self.session.declare_publisher(msg.mocap_key(b)) for b in self.emulators}
-        self.subs = [self.session.declare_subscriber(truth_key(v), self._handler(b))
+        self.pubs = {b: self.session.declare_publisher(keys.mocap_key(b)) for b in self.emulators}
+        self.subs = [self.session.declare_subscriber(keys.truth_key(v), self._handler(b))
                      for b, v in self.vehicle_of.items()]
         log.info("zenoh hub listening on %s; tracking %s at %g Hz", self.listen,
                  ", ".join(f"{b} ({v})" for b, v in self.vehicle_of.items()),

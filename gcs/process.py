@@ -21,9 +21,10 @@ import numpy as np
 from gcs.arena import Arena
 from gcs.flightlog import FlightLog
 from gcs.mocap import MocapPose
+from learnfly import commands as cmds
+from learnfly import keys
 from learnfly import messages as msg
 from learnfly.clock import SimClock
-from learnfly.payloads import truth_key
 from learnfly.transport import DEFAULT_ENDPOINT, open_session
 
 log = logging.getLogger("gcs")
@@ -58,17 +59,17 @@ class GcsNode:
         self._session = open_session(connect=self.connect)
         s = self._session
         self._subs = [
-            s.declare_subscriber(truth_key(self.truth_name), self._on_truth),
-            s.declare_subscriber(msg.mocap_key(self.body), self._on_mocap),
-            s.declare_subscriber(msg.status_key(self.vehicle), self._on_status),
-            s.declare_subscriber(msg.setpoint_key(self.vehicle), self._on_setpoint),
+            s.declare_subscriber(keys.truth_key(self.truth_name), self._on_truth),
+            s.declare_subscriber(keys.mocap_key(self.body), self._on_mocap),
+            s.declare_subscriber(keys.status_key(self.vehicle), self._on_status),
+            s.declare_subscriber(keys.setpoint_key(self.vehicle), self._on_setpoint),
         ]
-        self._pub_cmd = s.declare_publisher(msg.command_key(self.vehicle))
+        self._pub_cmd = s.declare_publisher(keys.command_key(self.vehicle))
         self._hb = threading.Thread(target=self._heartbeat_loop, name="gcs-heartbeat",
                                     daemon=True)
         self._hb.start()
         log.info("zenoh: connecting to %s; truth %s, mocap %s", self.connect,
-                 truth_key(self.truth_name), msg.mocap_key(self.body))
+                 keys.truth_key(self.truth_name), keys.mocap_key(self.body))
         return self
 
     def close(self) -> None:
@@ -137,16 +138,16 @@ class GcsNode:
     def _heartbeat_loop(self) -> None:
         while not self._stop.is_set():
             if self.heartbeat and self.clock.started:
-                self.command({"cmd": "heartbeat"})
+                self.command(cmds.Heartbeat())
             time.sleep(0.1 / max(self.speed, 1e-3))
 
     # ---- API ------------------------------------------------------------------------
-    def command(self, cmd: dict) -> None:
+    def command(self, cmd: cmds.Command) -> None:
         t = self.clock.now()
-        self._pub_cmd.put(msg.encode_json(t if math.isfinite(t) else 0.0, cmd))
-        if self.log is not None and cmd.get("cmd") != "heartbeat" and math.isfinite(t):
+        self._pub_cmd.put(cmds.encode(t if math.isfinite(t) else 0.0, cmd))
+        if self.log is not None and cmd.kind != "heartbeat" and math.isfinite(t):
             with self._lock:
-                self.log.event(t, f"command {cmd.get('cmd')}", name="gcs")
+                self.log.event(t, f"command {cmd.kind}", name="gcs")
 
 
 class ZenohLink:
@@ -158,7 +159,7 @@ class ZenohLink:
     def now(self) -> float:
         return self.node.clock.now()
 
-    def command(self, cmd: dict) -> None:
+    def command(self, cmd: cmds.Command) -> None:
         self.node.command(cmd)
 
     def advance(self, seconds: float) -> None:

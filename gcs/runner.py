@@ -18,17 +18,19 @@ from typing import Protocol
 import control
 import numpy as np
 
-from fcu_sim.commander import LandedState, NavState
-from fcu_sim.vehicle import load_vehicle
 from gcs.learning import LiftedModel, e_pos, lift_continuous
+from gcs.learning.factory import build_learner
 from gcs.mission import Mission
+from learnfly import commands as cmds
+from learnfly.px4 import LandedState, NavState
+from learnfly.vehicle import load_description
 
 
 class ArenaLink(Protocol):
     """What the runner needs from the arena (sim time in seconds everywhere)."""
 
     def now(self) -> float: ...
-    def command(self, cmd: dict) -> None: ...
+    def command(self, cmd: cmds.Command) -> None: ...
     def advance(self, seconds: float) -> None: ...
     def frames_since(self, t0: float) -> tuple[np.ndarray, np.ndarray]: ...
     def flying(self) -> bool: ...
@@ -66,7 +68,7 @@ class RunResult:
 
 def thesis_model(mission: Mission, n_samples: int) -> LiftedModel:
     """Lift the vehicle's identified closed loop (eqs. 9.12 / 10.13) at t_ILC, both axes."""
-    v = load_vehicle(mission.vehicle, mission.profile)
+    v = load_description(mission.vehicle, mission.profile)
     tg = v.targets
     if not tg.position_num:
         raise MissionAbortedError(f"vehicle {v.name} ({v.profile}) has no position-loop model; "
@@ -83,8 +85,6 @@ def learning_params(mission: Mission) -> dict:
 
 
 def make_learner(mission: Mission, model: LiftedModel):
-    from gcs.learn import build_learner
-
     return build_learner(mission.learning.algorithm, model, learning_params(mission))
 
 
@@ -112,20 +112,20 @@ class MissionRunner:
     def take_off(self) -> None:
         link = self.link
         self.say(f"[{link.now():7.2f} s] arming, taking off to {self.m.takeoff_altitude:g} m")
-        link.command({"cmd": "arm"})
+        link.command(cmds.Arm())
         try:
             self._wait(link.armed, 5.0, "arming")
         except MissionAbortedError as exc:
             raise MissionAbortedError("the vehicle did not arm (see the FCU log: pre-arm "
                                       "checks)") from exc
-        link.command({"cmd": "takeoff", "altitude": self.m.takeoff_altitude})
+        link.command(cmds.Takeoff(altitude=self.m.takeoff_altitude))
         self._wait(lambda: link.flying() and link.mode() == "AUTO_LOITER", 30.0, "take-off")
 
     def settle_at(self, point: np.ndarray) -> None:
         """Go to ``point`` and wait until the in-plane error stays below the tolerance for
         ``settle.hold`` seconds (Remark 54)."""
         link = self.link
-        link.command({"cmd": "goto", "position": [float(v) for v in point], "yaw": 0.0})
+        link.command(cmds.Goto(position=[float(v) for v in point], yaw=0.0))
         t_end = link.now() + self.m.settle_timeout
         good_since = math.inf
         while link.now() < t_end:
@@ -146,8 +146,8 @@ class MissionRunner:
         link = self.link
         t_ilc = model.t_ilc
         t_s = link.now() + self.LEAD
-        link.command({"cmd": "table", "t_ilc": t_ilc, "U": U.tolist(), "start": t_s,
-                      "hold_down": -self.m.trajectory.altitude, "yaw": 0.0, "iteration": j})
+        link.command(cmds.Table(t_ilc=t_ilc, U=U, start=t_s,
+                                hold_down=-self.m.trajectory.altitude, iteration=j))
         t_out = model.output_times(t_s)
         link.advance(t_out[-1] - link.now() + 0.1)
         t, p = link.frames_since(t_s - 0.1)
@@ -183,8 +183,8 @@ class MissionRunner:
         self.say(f"[{link.now():7.2f} s] identification flight: {self.IDENT_SECONDS:g} s of "
                  f"multisine set-points on {len(self.IDENT_OMEGAS)} lines, 0.3-6.3 rad/s")
         t_s = link.now() + self.LEAD
-        link.command({"cmd": "table", "t_ilc": t_ilc, "U": U.tolist(), "start": t_s,
-                      "hold_down": -self.m.trajectory.altitude, "yaw": 0.0, "iteration": -1})
+        link.command(cmds.Table(t_ilc=t_ilc, U=U, start=t_s,
+                                hold_down=-self.m.trajectory.altitude, iteration=-1))
         link.advance(t_s + tk[-1] + 0.2 - link.now())
         t, p = link.frames_since(t_s - 0.1)
         y = np.interp(t_s + tk, t, p[:, 0]) - start[0]
@@ -207,7 +207,7 @@ class MissionRunner:
         self.take_off()
         if m.controller != "px4":
             self.say(f"[{self.link.now():7.2f} s] position controller: {m.controller}")
-        self.link.command({"cmd": "controller", "name": m.controller})
+        self.link.command(cmds.SelectController(name=m.controller))
         if model is None and lp.model == "identified":
             model, ident = self.identify(N)
             if self.flightlog is not None:
@@ -255,7 +255,7 @@ class MissionRunner:
 
     def land(self) -> None:
         self.say(f"[{self.link.now():7.2f} s] landing")
-        self.link.command({"cmd": "land"})
+        self.link.command(cmds.Land())
         self._wait(lambda: self.link.landed(), 30.0, "landing")
         self._wait(lambda: not self.link.armed(), 10.0, "auto-disarm")
         self.say(f"[{self.link.now():7.2f} s] landed and disarmed")
@@ -286,7 +286,7 @@ class InProcessLink:
     def now(self) -> float:
         return self.arena.sim.t
 
-    def command(self, cmd: dict) -> None:
+    def command(self, cmd: cmds.Command) -> None:
         self.arena.command(cmd)
 
     def advance(self, seconds: float) -> None:

@@ -26,7 +26,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from fcu_sim.vehicle import available_vehicles, load_vehicle
 from gcs.arena import load_arena
 from gcs.mission import (
     CONTROLLERS,
@@ -38,6 +37,7 @@ from gcs.mission import (
 )
 from gcs.transfer import Plant
 from learnfly.config import ConfigError, Section, load_yaml
+from learnfly.vehicle import available_vehicles, load_description
 
 CASES = ("no_tl", "nominal", "uncertain")
 LEARNT = ("next", "flown")
@@ -111,7 +111,7 @@ def _plant(s: Section, key: str, vehicle: str, profile: str | None) -> Plant:
         except (TypeError, ValueError) as exc:
             raise s.error(key, f"is not a proper model {{num, den, delay}}: {exc}") from exc
     s.raw(key, None)
-    tg = load_vehicle(vehicle, profile).targets
+    tg = load_description(vehicle, profile).targets
     if not tg.position_num:
         raise s.error(key, f"is missing and vehicle {vehicle!r} has no position-loop model "
                            "(targets.position_loop): give {num, den, delay}")

@@ -49,6 +49,7 @@ from gcs.transfer import (
     transfer_setpoints,
 )
 from gcs.transfer_mission import TransferMission
+from learnfly import commands as cmds
 
 THESIS_TABLE_10_3 = [0.7675, 0.0902, 0.0296]  # e_pos [m], source S-ILC, j = 0, 1, 2
 THESIS_TABLE_10_4 = {"no_tl": 0.7244, "nominal": 0.0814, "uncertain": 0.0989}  # first trial
@@ -172,7 +173,7 @@ class TransferRunner:
         if name == "px4":
             return
         try:
-            runner.link.command({"cmd": "controller", "name": name})
+            runner.link.command(cmds.SelectController(name=name))
         except Exception as exc:  # noqa: BLE001 - the FCC's refusal, whatever its type
             raise MissionAbortedError(f"the FCC refused controller {name!r}: {exc}") from exc
         got = getattr(getattr(arena.fcc, "controller", None), "name", None)

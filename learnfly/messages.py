@@ -1,4 +1,4 @@
-"""Arena messages between the GCS and the FCC (DESIGN.md "Zenoh" table).
+"""Arena messages between the GCS and the FCC (keys: :mod:`learnfly.keys`).
 
 * ``learnfly/mocap/<body>/pose`` -- binary (``learnfly.payloads`` registry), 100-240 Hz;
 * ``learnfly/fcc/<veh>/command`` -- JSON, on demand (and a 10 Hz heartbeat);
@@ -28,28 +28,6 @@ MOCAP = register(Schema("mocap.pose", 2, 1, (
     Field("valid", "B", 1, "bool", "1 when the body is tracked"),
 )))
 JSON_VERSION = 1
-
-
-def _segment(name: str) -> str:
-    if not name or any(c in name for c in "/*$#? "):
-        raise PayloadError(f"name {name!r} cannot be a Zenoh key segment")
-    return name
-
-
-def mocap_key(body: str) -> str:
-    return f"learnfly/mocap/{_segment(body)}/pose"
-
-
-def command_key(vehicle: str) -> str:
-    return f"learnfly/fcc/{_segment(vehicle)}/command"
-
-
-def status_key(vehicle: str) -> str:
-    return f"learnfly/fcc/{_segment(vehicle)}/status"
-
-
-def setpoint_key(vehicle: str) -> str:
-    return f"learnfly/fcc/{_segment(vehicle)}/setpoint"
 
 
 def encode_mocap(capture_time: float, position, quaternion, valid: bool = True) -> bytes:

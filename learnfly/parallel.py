@@ -1,4 +1,4 @@
-"""Monte Carlo as a map of one pure function over independent runs (DESIGN.md principle 8).
+"""Monte Carlo as a map of one pure function over independent runs (docs/architecture.md).
 
 Any ``concurrent.futures.Executor`` works (a Dask or Ray executor on a cluster); by default a
 process pool on this machine, or a plain loop when ``workers == 1``.

@@ -1,4 +1,4 @@
-"""Versioned binary payloads of the Zenoh contracts (DESIGN.md "Contracts").
+"""Versioned binary payloads of the Zenoh contracts (``docs/contracts.md``).
 
 Every payload starts with a two-byte header: **schema id** (u8) and **schema version**
 (u8), then the fields of that schema's struct layout, little endian, no padding. A
@@ -119,13 +119,6 @@ TRUTH = register(Schema("world.truth", 1, 1, (
     Field("flags", "B", 1, "bits", "bit 0: on the ground; bit 1: armed"),
 )))
 TRUTH_ON_GROUND, TRUTH_ARMED = 1, 2
-
-
-def truth_key(vehicle: str) -> str:
-    """Zenoh key of a vehicle's world truth."""
-    if not vehicle or any(c in vehicle for c in "/*$#? "):
-        raise PayloadError(f"vehicle name {vehicle!r} cannot be a Zenoh key segment")
-    return f"learnfly/world/{vehicle}/truth"
 
 
 def encode_truth(t: float, position, quaternion, velocity, rates, on_ground: bool,

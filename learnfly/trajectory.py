@@ -8,8 +8,9 @@ tables): the eight-shape of thesis eq. (9.13) with smooth start and stop (Fig. 9
 where ``s`` is a warped time: its rate rises smoothly from 0 to 1 over ``ramp`` seconds,
 stays at 1 for the laps, and falls back to 0, so position, velocity and acceleration are
 continuous and the motion starts and ends in hover at the same point (0, 1, -2)
-(Remark 54: every iteration starts from the same hover). One lap takes 4 s at full speed
-(v_max = 2.1 m/s, a_max = 4 m/s², §9.4.4); ``time_scale`` > 1 slows it down.
+(Remark 54: every iteration starts from the same hover). One lap takes 4 s at full speed; there
+eq. (9.13) peaks at v_max = π/√2 ≈ 2.22 m/s and a_max ≈ 5.24 m/s² (:func:`eight_913` on a
+fine grid: ``python -m studies.eight_limits``); ``time_scale`` > 1 slows it down.
 """
 
 from __future__ import annotations
@@ -20,16 +21,25 @@ from dataclasses import dataclass
 import numpy as np
 
 
-def _smooth_rate(u: np.ndarray) -> np.ndarray:
-    """Quintic smooth step 0 -> 1 on u in [0, 1] (zero 1st and 2nd derivative at the ends)."""
-    u = np.clip(u, 0.0, 1.0)
-    return u**3 * (10 - 15 * u + 6 * u**2)
-
-
 def _smooth_rate_integral(u: np.ndarray) -> np.ndarray:
     """∫_0^u of the quintic smooth step."""
     u = np.clip(u, 0.0, 1.0)
     return u**4 * (10 / 4 - 15 / 5 * u + 6 / 6 * u**2)
+
+
+def eight_913(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (9.13) at time ``s`` from t_i (full speed): NED position, velocity, acceleration,
+    each of shape (len(s), 3).
+
+    .. math:: x_d = \\tfrac12 \\sin(\\pi s),\\quad y_d = \\cos(\\tfrac{\\pi}{2} s),\\quad z_d = -2
+    """
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    w1, w2 = math.pi, math.pi / 2
+    z = np.zeros_like(s)
+    p = np.column_stack([0.5 * np.sin(w1 * s), np.cos(w2 * s), z - 2.0])
+    v = np.column_stack([0.5 * w1 * np.cos(w1 * s), -w2 * np.sin(w2 * s), z])
+    a = np.column_stack([-0.5 * w1**2 * np.sin(w1 * s), -w2**2 * np.cos(w2 * s), z])
+    return p, v, a
 
 
 @dataclass(frozen=True)
@@ -81,10 +91,9 @@ class EightShape:
 
     def position(self, t: np.ndarray) -> np.ndarray:
         """Desired NED positions, shape (len(t), 3)."""
-        s = self.warped_time(np.atleast_1d(t))
-        out = np.empty((s.size, 3))
-        out[:, 0] = self.center[0] + 0.5 * np.sin(math.pi * s)
-        out[:, 1] = self.center[1] + np.cos(0.5 * math.pi * s)
+        out = eight_913(self.warped_time(np.atleast_1d(t)))[0]
+        out[:, 0] += self.center[0]
+        out[:, 1] += self.center[1]
         out[:, 2] = -self.altitude
         return out
 

@@ -2,7 +2,7 @@
 
 Zenoh's default config listens on every interface and joins multicast scouting; here a
 session is always a peer with explicit endpoints and multicast and gossip scouting off
-(DESIGN.md "Zenoh"). One side listens (``tcp/127.0.0.1:7447`` by default, the GCS), the
+(docs/architecture.md, "Zenoh"). One side listens (``tcp/127.0.0.1:7447`` by default, the GCS), the
 others connect; several hosts need a ``zenohd`` router and ``connect`` endpoints only.
 """
 

@@ -19,7 +19,6 @@ neither PX4 (MPC_THR_HOVER is unchanged) nor the L1 reference model knows. Print
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -28,23 +27,17 @@ import numpy as np
 
 from fcc.adaptive.cascade import VehicleState
 from fcc.adaptive.l1 import L1Augmentation, L1Design
+from learnfly.metrics import e_pos
 from learnfly.parallel import run_map
+from learnfly.trajectory import eight_913
 
 PERIOD = 4.0  # s, period of eq. (9.13) (y component)
 
 
 def eight(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eq. (9.13) at ``t - t_i = t``: NED position, velocity, acceleration."""
-    w1, w2 = math.pi, math.pi / 2
-    p = np.array([0.5 * math.sin(w1 * t), math.cos(w2 * t), -2.0])
-    v = np.array([0.5 * w1 * math.cos(w1 * t), -w2 * math.sin(w2 * t), 0.0])
-    a = np.array([-0.5 * w1**2 * math.sin(w1 * t), -w2**2 * math.cos(w2 * t), 0.0])
-    return p, v, a
-
-
-def e_pos(p_xy: np.ndarray, p_d_xy: np.ndarray) -> float:
-    """Average position error, eq. (9.11) [m]."""
-    return float(np.mean(np.linalg.norm(p_xy - p_d_xy, axis=1)))
+    p, v, a = eight_913(np.array([t]))
+    return p[0], v[0], a[0]
 
 
 @dataclass(frozen=True)
@@ -75,9 +68,9 @@ class EightResult:
 
 
 def fly_eight(case: EightCase) -> EightResult:
-    from fcu_sim.commander import NavState
     from fcu_sim.control.position import TrajectorySetpoint
     from fcu_sim.harness import Simulation
+    from learnfly.px4 import NavState
 
     sim = Simulation.create("antx", seed=case.seed)
     bp = sim.body.params

@@ -98,8 +98,8 @@ class StairResult:
 
 def run_stair(case: Case) -> StairResult:
     """Take off (or arm the rig), engage the Ch. 2 cascade in OFFBOARD, fly the stair."""
-    from fcu_sim.commander import NavState
     from fcu_sim.harness import Simulation
+    from learnfly.px4 import NavState
 
     sim = Simulation.create(case.vehicle, case.profile, seed=case.seed, noise=case.noise,
                             setpoint_delay=0.0)

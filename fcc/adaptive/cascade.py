@@ -42,8 +42,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from fcc.adaptive.mrac import G, MracDesign, XyMrac
-from fcu_sim.physics.rotation import dcm_to_quat as _dcm_to_quat
-from fcu_sim.physics.rotation import quat_to_dcm as _quat_to_dcm
+from learnfly.geometry import dcm_to_quat as _dcm_to_quat
+from learnfly.geometry import quat_to_dcm as _quat_to_dcm
 
 __all__ = [
     "AdaptivePositionController",

@@ -12,7 +12,7 @@ For the hedging MRAC of eqs. (2.16)-(2.22) with projection bounds
 
 at all :math:`2^{mn}` corners :math:`\\bar W_x` of the projection box. The box is centred
 on the origin (§2.4: "the convex set delimited by the projection operator centred on the
-origin"), see ``/work/shared/REPRODUCTION.md``. For fixed :math:`M` the condition is an LMI
+origin"), see ``docs/reproduction.md``. For fixed :math:`M` the condition is an LMI
 feasibility problem in :math:`\\mathcal P`; it holds for large :math:`M` (Remark 4), so the
 minimum :math:`M` is found by bisection.
 

@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from fcu_sim.params import ParamStore
+from learnfly.px4 import ParamStore
 
 
 class QuadXAllocator:

@@ -10,7 +10,6 @@ import math
 import numpy as np
 from numba import njit
 
-from fcu_sim.params import ParamStore
 from fcu_sim.physics.rotation import (
     cross3,
     dcm_to_quat,
@@ -19,6 +18,7 @@ from fcu_sim.physics.rotation import (
     quat_multiply,
     quat_to_dcm,
 )
+from learnfly.px4 import ParamStore
 
 
 @njit(cache=True)

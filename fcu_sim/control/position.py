@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from fcu_sim.params import ParamStore
+from learnfly.px4 import ParamStore
 
 G = 9.81
 

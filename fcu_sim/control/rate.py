@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from fcu_sim.control.filters import LowPass2p
-from fcu_sim.params import ParamStore
+from learnfly.px4 import ParamStore
 
 _AXES = (("ROLLRATE", "RR"), ("PITCHRATE", "PR"), ("YAWRATE", "YR"))
 I_FACTOR_RATE = math.radians(400.0)

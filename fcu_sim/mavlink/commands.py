@@ -1,4 +1,4 @@
-"""COMMAND_LONG / COMMAND_INT handling: PX4's answers (``px4-emulation.md`` §2-§4).
+"""COMMAND_LONG / COMMAND_INT handling: PX4's answers (``docs/fcu_sim.md``).
 
 :func:`run_command` returns ``(MAV_RESULT, extra messages)``; the endpoint sends the
 COMMAND_ACK first. Params arrive as a list of seven floats (for COMMAND_INT, x and y are
@@ -11,7 +11,7 @@ import math
 
 from pymavlink.dialects.v20 import common as mav
 
-from fcu_sim.commander import NavState
+from learnfly.px4 import NavState
 
 FORCE_MAGIC = 21196  # param2 of COMPONENT_ARM_DISARM that forces it
 ACCEPTED = mav.MAV_RESULT_ACCEPTED

@@ -3,7 +3,7 @@ out. No sockets and no clocks: the shell passes sim time ``t`` and wall time ``w
 (Unix seconds, only for SYSTEM_TIME) into every call and sends what comes back.
 
 Replies go to the link a request came from; STATUSTEXT (the commander's refusals and
-failsafes, and our own) go to every link. Semantics are PX4's, see ``px4-emulation.md``
+failsafes, and our own) go to every link. Semantics are PX4's, see ``docs/fcu_sim.md``
 §2-§4; each handler says which PX4 rule it follows.
 """
 
@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from fcu_sim.commander import NavState
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.mavlink import params as pcodec
 from fcu_sim.mavlink import setpoints
@@ -24,7 +23,7 @@ from fcu_sim.mavlink.commands import run_command, set_mode
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from fcu_sim.mavlink.streams import StreamSchedule
 from fcu_sim.mavlink.telemetry import TelemetryBuilder
-from fcu_sim.params import ParamError
+from learnfly.px4 import NavState, ParamError
 
 STATUSTEXT_LEN = 50
 REFUSAL_TEXT_PERIOD = 1.0  # s: at most one STATUSTEXT per refusal reason per second

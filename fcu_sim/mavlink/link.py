@@ -1,7 +1,7 @@
 """A MAVLink UDP link (the shell): a bound socket, a default destination, framing,
 optional signing, counters.
 
-As PX4 SITL (``px4-emulation.md`` §5): the link binds its own port and sends to a fixed
+As PX4 SITL (``docs/fcu_sim.md``): the link binds its own port and sends to a fixed
 destination until the first valid packet arrives, then to that sender's address. After
 that only a HEARTBEAT (a client announcing itself) from another address moves the link,
 so that a stray or hostile sender of other messages cannot divert the telemetry.

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 import struct
 
-from fcu_sim.params import DECLARATIONS, PARAM_TYPE_INT32, PARAM_TYPE_REAL32
+from learnfly.px4 import DECLARATIONS, PARAM_TYPE_INT32, PARAM_TYPE_REAL32
 
 ID_LEN = 16
 

@@ -1,6 +1,6 @@
 """Offboard and vision messages to fcu_sim set-points and fixes (pure).
 
-PX4 semantics (``px4-emulation.md`` §2, PX4 ``mavlink_receiver.cpp``): each IGNORE bit of
+PX4 semantics (``docs/fcu_sim.md``, PX4 ``mavlink_receiver.cpp``): each IGNORE bit of
 ``type_mask`` makes that component NaN ("not set"); a set-point with nothing set on an
 axis is invalid, and so is one with an infinite, out-of-range or (not ignored) NaN field,
 an unsupported frame or the force bit. Invalid set-points are refused with a reason and

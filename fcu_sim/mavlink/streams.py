@@ -1,6 +1,6 @@
 """Telemetry stream scheduling on sim time (pure).
 
-Default rates are PX4's (``px4-emulation.md`` §4): the first number for the onboard / API
+Default rates are PX4's (``docs/fcu_sim.md``): the first number for the onboard / API
 link, the second for the GCS link. SET_MESSAGE_INTERVAL changes one stream of one link
 (interval −1 disables, 0 restores the default); REQUEST_MESSAGE asks for one copy.
 """

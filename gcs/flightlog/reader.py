@@ -1,7 +1,7 @@
 """Reading a run log back, including a truncated one (``kill -9``, power loss, disk full).
 
 The reader never uses the summary section: it streams the records from the start with
-``mcap``'s non-seeking :class:`~mcap.stream_reader.StreamReader` (DESIGN.md, MCAP), checks
+``mcap``'s non-seeking :class:`~mcap.stream_reader.StreamReader` (docs/flightlog.md), checks
 each chunk's CRC, decodes the messages in file order (no log-time ordering), and stops
 cleanly at the first record that is cut or damaged. :class:`LogData` says how far it got:
 ``complete`` (the footer was read), ``bytes_ok`` (end of the last good record),

@@ -4,7 +4,7 @@ Poses, transforms and events use the Foxglove well-known protobuf schemas
 (``foxglove.PoseInFrame``, ``foxglove.FrameTransform``, ``foxglove.Log``) so that Foxglove
 opens the file with no custom decoder; everything else is a JSON channel with the schema
 below. All times in payloads are **sim time**; the MCAP ``log_time`` is sim time in
-nanoseconds (the project's only clock, DESIGN.md principle 2).
+nanoseconds (the project's only clock, docs/architecture.md, principle 2).
 
 Conventions: world frame NED (``frame_id = "ned"``), body FRD, quaternions ``[w, x, y, z]``
 in the JSON payloads (the Foxglove messages carry their own ``x, y, z, w`` fields).

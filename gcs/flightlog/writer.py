@@ -2,7 +2,7 @@
 
 Time base
 ---------
-``log_time`` of every message is **sim time in nanoseconds** (DESIGN.md principle 2: the
+``log_time`` of every message is **sim time in nanoseconds** (docs/architecture.md, principle 2: the
 fcu_sim owns the only clock). The methods take sim time in seconds, as the Zenoh payloads
 carry it, and round it to the nanosecond. The wall-clock time at which the run started is
 stored once, in the ``run`` metadata record (``start_wall_time_unix``), for humans only.
@@ -15,7 +15,7 @@ written to the file (``MCAPWriter.flush``) on :meth:`FlightLog.mark_iteration`, 
 ``flush_period`` (0.2 s) past the last flush. A ``kill -9`` therefore loses at most
 ``flush_period`` of sim time plus one message interval; a truncated file is read back by
 :func:`gcs.flightlog.read_log`. With the 1 MiB default chunks a ``kill -9`` loses the whole
-file (DESIGN.md, MCAP).
+file (docs/flightlog.md).
 
 Non-finite values
 -----------------

@@ -6,7 +6,9 @@
 * :mod:`.silc` -- smoother-based ILC (S-ILC).
 * :mod:`.kilc` -- Kalman-filter ILC baseline (K-ILC, Schoellig et al.).
 * :mod:`.sysid` -- closed-loop identification (subspace, with delay estimation).
-* :mod:`.metrics` -- ||E||_2, e_pos (eq. 9.11), Table 9.4 indicators.
+* :mod:`.metrics` -- ||E||_2, e_pos (eq. 9.11, from :mod:`learnfly.metrics`), Table 9.4
+  indicators.
+* :mod:`.factory` -- the learners a mission names (``build_learner``).
 """
 
 from .kilc import KalmanILC, KILCParams, kalman_update

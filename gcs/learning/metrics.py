@@ -4,24 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from learnfly.metrics import e_pos
+
 __all__ = ["error_norm", "e_pos", "relative_indicators", "steady_state"]
 
 
 def error_norm(Y_d: np.ndarray, Y_j: np.ndarray) -> float:
     """``||E_j||_2`` with ``E_j = Y_d - Y_j`` over all samples (and axes) of a trial."""
     return float(np.linalg.norm(np.asarray(Y_d, float) - np.asarray(Y_j, float)))
-
-
-def e_pos(P_m: np.ndarray, P_d: np.ndarray) -> float:
-    """Average in-plane position error along the trajectory, eq. (9.11) [m].
-
-    ``P_m``, ``P_d``: shape (N, 2) (x, y) measured and desired positions.
-    """
-    P_m = np.asarray(P_m, dtype=float)
-    P_d = np.asarray(P_d, dtype=float)
-    if P_m.shape != P_d.shape or P_m.ndim != 2 or P_m.shape[1] != 2:
-        raise ValueError(f"e_pos needs two (N, 2) arrays; got {P_m.shape} and {P_d.shape}")
-    return float(np.mean(np.hypot(P_m[:, 0] - P_d[:, 0], P_m[:, 1] - P_d[:, 1])))
 
 
 def relative_indicators(e: np.ndarray) -> dict[str, np.ndarray]:

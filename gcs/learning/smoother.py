@@ -7,7 +7,7 @@ Model (per axis, time domain, samples k = 1..N of one trial j)::
 
 The known input enters the *measurement*, so the smoother runs on the residual
 ``r(k) = y(k) - F(q) u_j(k)`` (filterpy's ``rts_smoother`` would treat a ``B u`` term in the
-state equation instead, see DESIGN.md).  The state is scalar and the gains do not depend on
+state equation instead, see docs/learning.md).  The state is scalar and the gains do not depend on
 the data, so the smoother is a fixed linear map ``d_hat = S r + s0 d0``;
 :func:`smoother_operator` precomputes it for fast repeated use.
 """

@@ -11,7 +11,7 @@ instants k t_ILC:
   target sees the staircase of u_2, so both carry the same half-sample hold lag: the transfer
   of the underlying smooth signal is what matches.
 * ``"zoh"``: the table is a staircase; the sampled output of M is held again on the target,
-  which adds a second half-sample lag (REPRODUCTION.md: loses reduction at coarse t_ILC).
+  which adds a second half-sample lag (docs/reproduction.md: loses reduction at coarse t_ILC).
 * ``"tustin"``: bilinear discretisation (scipy), zero initial state of the discrete filter.
 
 ``foh`` and ``zoh`` are exact for the stated reading (matrix exponential of the augmented

@@ -5,7 +5,7 @@ num(s) / den(s)``; its frequency response is exact (the delay enters as ``e^{-j 
 For ``control.norm`` a Padé approximant of the delay is used (:meth:`Plant.tf`).
 
 Uncertain targets are finite families of plants: uniform draws on a relative box (the
-``ureal(..., 'Percentage', p)`` / ``usample`` reading of REPRODUCTION.md, Ch. 9-10) plus,
+``ureal(..., 'Percentage', p)`` / ``usample`` reading of docs/reproduction.md, Ch. 9-10) plus,
 optionally, the box corners (where the worst case of these problems lies).
 """
 

@@ -59,7 +59,7 @@ class SynthesisOptions:
     tiebreak : ``"none"`` (default, the min-max of eq. 10.7 only) or ``"l2"``: a second,
         lexicographic stage that picks, among the maps within ``tiebreak_slack`` of the min-max
         value, the one with the least mean |e|^2 over the grid points in ``tiebreak_band``
-        [rad/s] (the min-max has a family of optimal maps; REPRODUCTION.md, Ch. 10).
+        [rad/s] (the min-max has a family of optimal maps; docs/reproduction.md, Ch. 10).
     tiebreak_slack : relative slack on the squared min-max value allowed to the second stage.
     """
 

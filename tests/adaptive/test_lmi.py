@@ -17,7 +17,7 @@ from fcc.adaptive.lmi import (
 def test_minimum_bandwidth_within_10_percent_of_thesis(case):
     wn, zeta, bounds, thesis = THESIS_M_MIN[case]
     r = minimum_bandwidth(wn, zeta, bounds, tol=2e-3)
-    # acceptance 2: within 10 %; REPRODUCTION.md reads 5.7 and 2.90 for the centred box
+    # acceptance 2: within 10 %; docs/reproduction.md reads 5.7 and 2.90 for the centred box
     assert abs(r.M_min / thesis - 1) < 0.10
     assert r.n_corners == 4
 

@@ -31,7 +31,7 @@ def test_matching_condition():
         A = np.array([[0.0, 1.0], [0.0, 0.0]])
         np.testing.assert_allclose(A - np.outer(d.B(s), d.W_ideal(s)), d.A_r, atol=1e-12)
         np.testing.assert_allclose(d.B(s) * d.K_r(s), d.B_r, atol=1e-12)
-    # §2.4 bounds just contain the ideal gain (REPRODUCTION.md)
+    # §2.4 bounds just contain the ideal gain (docs/reproduction.md)
     assert np.all(np.abs(d.W_ideal(-1.0)) < np.array(d.bounds))
 
 
@@ -82,7 +82,7 @@ def test_hedging_beats_standard_on_linear_model():
 
 def test_standard_mrac_loses_the_hold_for_large_steps():
     """Literal law, M = 5.5: the standard MRAC hold is unstable for large set-points
-    (gamma c² beyond ~1.5, REPRODUCTION.md) while hedging is not."""
+    (gamma c² beyond ~1.5, docs/reproduction.md) while hedging is not."""
     late = {}
     for hed in (True, False):
         d = MracDesign(gamma=100.0, hedging=hed, u_max=10.0)

@@ -5,9 +5,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from fcu_sim.commander import LandedState, NavState
 from gcs.arena import Occlusion, load_arena
 from gcs.inprocess import InProcessArena
+from learnfly import commands as cmds
+from learnfly.px4 import LandedState, NavState
 
 
 def _hovering(occlusion: Occlusion) -> InProcessArena:
@@ -15,11 +16,11 @@ def _hovering(occlusion: Occlusion) -> InProcessArena:
     arena = replace(arena, mocap=replace(arena.mocap, occlusions=(occlusion,)))
     a = InProcessArena("antx", arena, seed=5)
     a.run(1.0)
-    a.command({"cmd": "arm"})
-    a.command({"cmd": "takeoff", "altitude": 2.0})
+    a.command(cmds.Arm())
+    a.command(cmds.Takeoff(altitude=2.0))
     a.run(0.1)
     assert a.run_until(lambda s: s.sim.nav_state == NavState.AUTO_LOITER, 20.0)
-    a.command({"cmd": "goto", "position": [0.0, 0.0, -2.0], "yaw": 0.0})
+    a.command(cmds.Goto(position=[0.0, 0.0, -2.0], yaw=0.0))
     a.run(occlusion.start - a.sim.t - 0.1)
     return a
 

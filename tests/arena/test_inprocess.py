@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from fcu_sim.commander import LandedState, NavState
 from gcs.inprocess import InProcessArena
 from gcs.learning.metrics import e_pos
+from learnfly import commands as cmds
+from learnfly.px4 import LandedState, NavState
 from learnfly.trajectory import EightShape
 
 
@@ -18,8 +19,8 @@ def arena():
 
 def test_flies_on_mocap_alone_hover_and_eight(arena):
     a = arena
-    a.command({"cmd": "arm"})
-    a.command({"cmd": "takeoff", "altitude": 2.0})
+    a.command(cmds.Arm())
+    a.command(cmds.Takeoff(altitude=2.0))
     a.run(0.1)
     assert a.sim.nav_state == NavState.AUTO_TAKEOFF
     assert a.run_until(lambda s: s.sim.nav_state == NavState.AUTO_LOITER, 20.0)
@@ -27,7 +28,7 @@ def test_flies_on_mocap_alone_hover_and_eight(arena):
     assert est.vision_fused and not est.gps_fused
     ref = EightShape()
     start = ref.start
-    a.command({"cmd": "goto", "position": start.tolist(), "yaw": 0.0})
+    a.command(cmds.Goto(position=start.tolist(), yaw=0.0))
     assert a.run_until(lambda s: s.sim.nav_state == NavState.OFFBOARD, 2.0)
     a.run(6.0)
     errs = []
@@ -40,8 +41,7 @@ def test_flies_on_mocap_alone_hover_and_eight(arena):
     t_ilc = 0.05
     t, p = ref.sampled(t_ilc)
     t0 = a.sim.t + 0.5
-    a.command({"cmd": "table", "t_ilc": t_ilc, "U": p[:, :2].tolist(), "start": t0,
-               "hold_down": -2.0, "iteration": 0})
+    a.command(cmds.Table(t_ilc=t_ilc, U=p[:, :2].tolist(), start=t0, hold_down=-2.0, iteration=0))
     log = []
     a.sim.add_task(t_ilc, lambda s, tt: log.append((tt, s.truth.position.copy())), "log",
                    start_s=t0)
@@ -53,18 +53,18 @@ def test_flies_on_mocap_alone_hover_and_eight(arena):
     assert 0.2 < err < 1.2  # no learning yet: the closed loop of eq. (9.12) lags the eight
     applied = [s for s in a.fcc.sent if s["j"] == 0]
     assert len(applied) >= ref.duration * 20
-    a.command({"cmd": "land"})
+    a.command(cmds.Land())
     assert a.run_until(lambda s: s.sim.landed_state == LandedState.ON_GROUND, 15.0)
 
 
 def test_gcs_silence_holds_then_lands(arena):
     a = arena
-    a.command({"cmd": "arm"})
-    a.command({"cmd": "takeoff", "altitude": 2.0})
+    a.command(cmds.Arm())
+    a.command(cmds.Takeoff(altitude=2.0))
     a.run(0.1)
     assert a.sim.nav_state == NavState.AUTO_TAKEOFF
     assert a.run_until(lambda s: s.sim.nav_state == NavState.AUTO_LOITER, 20.0)
-    a.command({"cmd": "goto", "position": [0.5, 0.0, -2.0]})
+    a.command(cmds.Goto(position=[0.5, 0.0, -2.0]))
     a.run(2.0)
     a.gcs_alive = False  # the GCS says nothing from here on
     a.run(2.0)

@@ -12,6 +12,7 @@ from gcs.flightlog import FlightLog, read_log
 from gcs.launcher import Launcher
 from gcs.learning.metrics import e_pos
 from gcs.process import GcsNode, ZenohLink
+from learnfly import commands as cmds
 from learnfly.trajectory import EightShape
 
 INSTANCE = 81  # tests/mavlink uses 11-61; tests/arena 81-89
@@ -45,13 +46,13 @@ def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, capsys):
         assert node.wait_for_vehicle(1.0), "no truth / FCC status from the processes"
         link = ZenohLink(node)
         link.advance(1.0)
-        link.command({"cmd": "arm"})
+        link.command(cmds.Arm())
         assert until(link, link.armed, 10.0)
-        link.command({"cmd": "takeoff", "altitude": 2.0})
+        link.command(cmds.Takeoff(altitude=2.0))
         assert until(link, lambda: link.flying() and link.mode() == "AUTO_LOITER", 20.0)
         ref = EightShape()
         start = ref.start
-        link.command({"cmd": "goto", "position": start.tolist(), "yaw": 0.0})
+        link.command(cmds.Goto(position=start.tolist(), yaw=0.0))
         link.advance(8.0)
         assert link.mode() == "OFFBOARD"
         t0 = link.now()
@@ -65,15 +66,15 @@ def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, capsys):
         t_ilc = 0.05
         tt, pp = ref.sampled(t_ilc)
         ts = link.now() + 0.5
-        link.command({"cmd": "table", "t_ilc": t_ilc, "U": pp[:, :2].tolist(), "start": ts,
-                      "hold_down": -2.0, "iteration": 0})
+        link.command(cmds.Table(t_ilc=t_ilc, U=pp[:, :2], start=ts, hold_down=-2.0,
+                                iteration=0))
         link.advance(ref.duration + 1.5)
         t, p = link.frames_since(ts)
         keep = t <= ts + ref.duration
         err = e_pos(p[keep, :2], ref.position(t[keep] - ts)[:, :2])
         print(f"three-process eight-shape, no learning: e_pos = {100 * err:.1f} cm")
         assert 0.3 < err < 1.2  # the closed loop of eq. (9.12) lags the eight (~0.8 m)
-        link.command({"cmd": "land"})
+        link.command(cmds.Land())
         assert until(link, lambda: not link.flying(), 20.0)
     finally:
         node.close()

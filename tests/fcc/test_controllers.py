@@ -7,42 +7,43 @@ import numpy as np
 import pytest
 
 from fcc.core import CommandError
-from fcu_sim.commander import NavState
 from gcs.arena import Occlusion, load_arena
 from gcs.inprocess import InProcessArena
+from learnfly import commands as cmds
+from learnfly.px4 import NavState
 
 
 def _hover(arena=None) -> InProcessArena:
     a = InProcessArena("antx", arena or "flyart", seed=4)
     a.run(1.0)
-    a.command({"cmd": "arm"})
-    a.command({"cmd": "takeoff", "altitude": 2.0})
+    a.command(cmds.Arm())
+    a.command(cmds.Takeoff(altitude=2.0))
     a.run(0.1)
     assert a.run_until(lambda s: s.sim.nav_state == NavState.AUTO_LOITER, 20.0)
-    a.command({"cmd": "goto", "position": [0.0, 0.0, -2.0], "yaw": 0.0})
+    a.command(cmds.Goto(position=[0.0, 0.0, -2.0], yaw=0.0))
     a.run(4.0)
     return a
 
 
 def test_switch_to_l1_in_flight_holds_and_reports_internals():
     a = _hover()
-    a.command({"cmd": "controller", "name": "l1"})
+    a.command(cmds.SelectController(name="l1"))
     a.run(5.0)
     st = a.fcc.status()
     assert st["controller"] == "l1" and "sigma_hat" in str(st["internals"])
     assert np.linalg.norm(a.truth.position - [0.0, 0.0, -2.0]) < 0.05
     rate = sum(1 for s in a.fcc.sent if s["t"] > a.sim.t - 1.0)
     assert rate == pytest.approx(100, abs=3)  # 100 Hz with an adaptive controller
-    a.command({"cmd": "controller", "name": "px4"})
+    a.command(cmds.SelectController(name="px4"))
     a.run(2.0)
     assert a.fcc.status()["controller"] == "px4"
 
 
 def test_mrac_hedging_follows_a_small_step():
     a = _hover()
-    a.command({"cmd": "controller", "name": "mrac-hedging"})
+    a.command(cmds.SelectController(name="mrac-hedging"))
     a.run(3.0)
-    a.command({"cmd": "goto", "position": [0.05, 0.0, -2.0], "yaw": 0.0})
+    a.command(cmds.Goto(position=[0.05, 0.0, -2.0], yaw=0.0))
     a.run(6.0)
     assert a.sim.nav_state == NavState.OFFBOARD
     assert abs(a.truth.position[0] - 0.05) < 0.02
@@ -54,7 +55,7 @@ def test_estimate_loss_falls_back_to_px4_hold():
     arena = replace(arena, mocap=replace(arena.mocap,
                                          occlusions=(Occlusion("antx", 14.0, 0.5),)))
     a = _hover(arena)
-    a.command({"cmd": "controller", "name": "l1"})
+    a.command(cmds.SelectController(name="l1"))
     a.run(14.5 - a.sim.t)
     assert a.fcc.controller.name == "px4"
     assert any("l1 fell back to px4 hold: estimate stale" in e for e in a.fcc.events)
@@ -65,4 +66,4 @@ def test_estimate_loss_falls_back_to_px4_hold():
 def test_unknown_controller_is_refused():
     a = InProcessArena("antx", seed=4)
     with pytest.raises(CommandError, match="controller 'pid': must be one of"):
-        a.command({"cmd": "controller", "name": "pid"})
+        a.command(cmds.SelectController(name="pid"))

@@ -1,12 +1,13 @@
 """FCC core: set-point tables, command handling, streaming rates, GCS-loss behaviour."""
 
-import math
 
 import numpy as np
 import pytest
 
-from fcc.core import CommandError, FccConfig, FccCore, FcuDigest
+from fcc.core import FccConfig, FccCore, FcuDigest
 from fcc.setpoint_table import SetpointTable
+from learnfly import commands as cmds
+from learnfly.commands import CommandError
 
 
 def test_table_zoh_and_linear():
@@ -37,7 +38,7 @@ def _run(core, t0, t1, dt=0.01, gcs=True):
     t = t0
     while t < t1 - 1e-9:
         if gcs and int(t / 0.1) != int((t - dt) / 0.1):
-            core.on_command(t, {"cmd": "heartbeat"})
+            core.on_command(t, cmds.Heartbeat())
         core.on_mocap(t, t, np.array([0.0, 0.0, -2.0]), np.array([1.0, 0, 0, 0]))
         out.extend((t, a) for a in core.step(t))
         t += dt
@@ -46,7 +47,7 @@ def _run(core, t0, t1, dt=0.01, gcs=True):
 
 def test_vision_forwarded_at_100hz_and_setpoints_streamed_at_20hz():
     core = _core()
-    core.on_command(0.0, {"cmd": "goto", "position": [1.0, 0.0, -2.0]})
+    core.on_command(0.0, cmds.Goto(position=[1.0, 0.0, -2.0]))
     actions = _run(core, 0.0, 2.0, dt=0.0025)
     kinds = [a.kind for _, a in actions]
     assert kinds.count("vision") == pytest.approx(200, abs=2)
@@ -57,10 +58,9 @@ def test_vision_forwarded_at_100hz_and_setpoints_streamed_at_20hz():
 
 def test_table_playback_records_what_was_sent():
     core = _core()
-    core.on_command(0.0, {"cmd": "goto", "position": [0.0, 0.0, -2.0]})
+    core.on_command(0.0, cmds.Goto(position=[0.0, 0.0, -2.0]))
     U = np.column_stack([np.linspace(0, 1, 21), np.zeros(21)])
-    core.on_command(0.0, {"cmd": "table", "t_ilc": 0.05, "U": U.tolist(), "start": 0.5,
-                          "iteration": 3})
+    core.on_command(0.0, cmds.Table(t_ilc=0.05, U=U.tolist(), start=0.5, iteration=3))
     _run(core, 0.0, 2.0)
     table_sent = [s for s in core.sent if s["j"] == 3 and s["k"] >= 0]
     assert len(table_sent) == pytest.approx(30, abs=1)  # from t = 0.5 s on
@@ -70,26 +70,18 @@ def test_table_playback_records_what_was_sent():
     assert all(np.allclose(s["position"], core.target) for s in before)  # hold until start
 
 
-@pytest.mark.parametrize(
-    ("cmd", "message"),
-    [
-        ({"cmd": "fly"}, "unknown command 'fly'"),
-        ({"cmd": "goto", "position": [1.0, math.nan, -2.0]}, "3 finite NED numbers"),
-        ({"cmd": "goto"}, "refused"),
-        ({"cmd": "takeoff", "altitude": 50.0}, r"must be in \[0.2, 10\]"),
-        ({"cmd": "table", "t_ilc": -1, "U": [[0, 0]], "start": 0}, "t_ilc"),
-    ],
-)
-def test_bad_commands_are_refused_with_a_reason(cmd, message):
+def test_a_refused_command_is_counted_and_changes_nothing():
     core = _core()
-    with pytest.raises(CommandError, match=message):
-        core.on_command(0.0, cmd)
+    core.on_command(0.0, cmds.Goto(position=[1.0, 0.0, -2.0]))
+    with pytest.raises(CommandError, match="controller 'pid'"):
+        core.on_command(0.1, cmds.SelectController(name="pid"))
     assert core.rejected_commands == 1
+    assert core.controller.name == "px4" and core.state == "goto"
 
 
 def test_gcs_loss_holds_then_lands_and_recovers():
     core = _core()
-    core.on_command(0.0, {"cmd": "goto", "position": [1.0, 0.0, -2.0]})
+    core.on_command(0.0, cmds.Goto(position=[1.0, 0.0, -2.0]))
     actions = _run(core, 0.0, 12.0, gcs=False)
     assert core.gcs_lost
     hold_t = next(t for t, a in actions if a.kind == "setpoint" and
@@ -97,6 +89,6 @@ def test_gcs_loss_holds_then_lands_and_recovers():
     assert hold_t == pytest.approx(1.0, abs=0.06)  # gcs_timeout
     land_t = next(t for t, a in actions if a.kind == "land")
     assert land_t == pytest.approx(10.0, abs=0.02)  # gcs_land_timeout
-    core.on_command(12.0, {"cmd": "heartbeat"})
+    core.on_command(12.0, cmds.Heartbeat())
     assert not core.gcs_lost
     assert any("GCS back" in e for e in core.events)

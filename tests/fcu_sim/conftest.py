@@ -1,7 +1,7 @@
 import pytest
 
-from fcu_sim.commander import NavState
 from fcu_sim.harness import Simulation
+from learnfly.px4 import NavState
 
 
 def hovering(vehicle: str = "antx", seed: int = 1, altitude: float = 2.0, **kw) -> Simulation:

@@ -8,9 +8,9 @@ import pytest
 from fcu_sim.control.allocation import QuadXAllocator
 from fcu_sim.control.attitude import AttitudeControl, thrust_to_attitude
 from fcu_sim.control.position import PositionControl, TrajectorySetpoint
-from fcu_sim.params import ParamStore
 from fcu_sim.physics.rotation import euler_to_quat, quat_to_dcm, quat_to_euler
 from fcu_sim.vehicle import load_vehicle
+from learnfly.px4 import ParamStore
 
 
 def test_thrust_to_attitude_hover_and_tilt():

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from fcu_sim.commander import LandedState, NavState
 from fcu_sim.harness import Simulation
+from learnfly.px4 import LandedState, NavState
 
 
 def test_hover_60s_with_all_noise_is_within_2cm_rms_and_does_not_drift(antx_hovering):

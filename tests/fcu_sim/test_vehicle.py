@@ -3,9 +3,9 @@
 import pytest
 import yaml
 
-from fcu_sim.params import ParamError, ParamStore
 from fcu_sim.vehicle import available_vehicles, load_vehicle
 from learnfly.config import ConfigError
+from learnfly.px4 import ParamError, ParamStore
 
 
 def test_all_vehicles_load_with_their_profiles():

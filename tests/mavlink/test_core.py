@@ -20,7 +20,8 @@ from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from fcu_sim.mavlink.setpoints import attitude_target, position_target, vision_fix
 from fcu_sim.mavlink.signing import ONE_MINUTE, SignatureChecker, load_key
 from fcu_sim.mavlink.streams import StreamSchedule
-from learnfly.payloads import TRUTH, PayloadError, decode, encode_truth, truth_key
+from learnfly import keys
+from learnfly.payloads import TRUTH, PayloadError, decode, encode_truth
 from learnfly.transport import TransportError, session_config
 
 
@@ -190,7 +191,7 @@ def test_truth_payload_round_trip_and_errors():
         decode(b"\x01\x09" + raw[2:])
     with pytest.raises(PayloadError, match="expected"):
         decode(raw[:-1])
-    assert truth_key("antx") == "learnfly/world/antx/truth"
+    assert keys.truth_key("antx") == "learnfly/world/antx/truth"
 
 
 def test_zenoh_config_is_loopback_peer_without_scouting():

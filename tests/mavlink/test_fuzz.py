@@ -13,7 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from learnfly.payloads import decode, truth_key
+from learnfly import keys
+from learnfly.payloads import decode
 from learnfly.transport import open_session
 from tests.mavlink.fuzz import Fuzzer
 from tests.mavlink.mav import OFFBOARD, Client, hold_stream, take_off
@@ -35,7 +36,7 @@ def test_fuzz_while_hovering_in_offboard(fcu_sim):
         with lock:
             truth.append((f["t"], np.array(f["position"])))
 
-    sub = session.declare_subscriber(truth_key(f"antx_{INSTANCE}"), on_truth)
+    sub = session.declare_subscriber(keys.truth_key(f"antx_{INSTANCE}"), on_truth)
     try:
         sim = fcu_sim(INSTANCE, "--speed", "2", "--seed", "9", "--zenoh-connect", ZENOH)
         c = Client(INSTANCE)

@@ -57,7 +57,7 @@ def test_mavproxy_shows_mode_and_parameters(fcu_sim, tmp_path):
         line = wait_line(q, "Received", 40, seen)
         assert line and "parameters" in line, "".join(seen)
         n = int(line.split()[1])
-        from fcu_sim.params import DECLARATIONS
+        from learnfly.px4 import DECLARATIONS
 
         assert n == len(DECLARATIONS)  # every parameter of the ParamStore
         proc.stdin.write("param show MPC_XY_P\n")

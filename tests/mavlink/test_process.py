@@ -13,7 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from learnfly.payloads import TRUTH, decode, truth_key
+from learnfly import keys
+from learnfly.payloads import TRUTH, decode
 from learnfly.transport import open_session
 from tests.mavlink.conftest import REPO
 from tests.mavlink.mav import Client
@@ -93,7 +94,7 @@ def test_two_instances_side_by_side_and_truth_on_zenoh(fcu_sim):
                 got[name].append(bytes(sample.payload))
         return cb
 
-    subs = [session.declare_subscriber(truth_key(n), collector(n)) for n in got]
+    subs = [session.declare_subscriber(keys.truth_key(n), collector(n)) for n in got]
     try:
         a = fcu_sim(35, "--speed", "2", "--zenoh-connect", endpoint)
         b = fcu_sim(36, "--speed", "2", "--zenoh-connect", endpoint)

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from fcu_sim.physics.rotation import quat_to_euler
-from learnfly.payloads import decode, truth_key
+from learnfly import keys
+from learnfly.payloads import decode
 from learnfly.transport import open_session
 from tests.mavlink.mav import (
     NAN,
@@ -41,7 +42,7 @@ def test_flies_on_mavlink_vision_and_descends_when_it_stops(fcu_sim):
         with lock:
             latest.update(f)
 
-    sub = session.declare_subscriber(truth_key(f"antx_{INSTANCE}"), on_truth)
+    sub = session.declare_subscriber(keys.truth_key(f"antx_{INSTANCE}"), on_truth)
     try:
         fcu_sim(INSTANCE, "--speed", "2", "--seed", "4", "--vision", "mavlink",
                 "--zenoh-connect", ZENOH)

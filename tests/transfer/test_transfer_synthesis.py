@@ -24,7 +24,7 @@ W = makeweight(40.0, 2.0, 0.99)
 
 def test_makeweight_matches_reproduction_notes():
     num, den = (np.ravel(c) for c in control.tfdata(W))
-    # REPRODUCTION.md: W(s) = (0.99 s + 0.28222)/(s + 0.0070556), 5 significant digits
+    # docs/reproduction.md: W(s) = (0.99 s + 0.28222)/(s + 0.0070556), 5 significant digits
     assert_allclose(num, [0.99, 0.28222], rtol=2e-5)
     assert_allclose(den, [1.0, 0.0070556], rtol=2e-5)
     assert_allclose(abs(control.evalfr(W, 2j)), 1.0, rtol=1e-12)  # crossover at 2 rad/s

@@ -1,5 +1,5 @@
 # PX4 parameters that fcu_sim implements: name: [type, default, min, max, unit, meaning]
-# Defaults are PX4's (see ../shared/px4-emulation.md §1); vehicle files override them.
+# Defaults are PX4's (docs/fcu_sim.md, Parameters); vehicle files override them.
 MPC_XY_P: [REAL32, 0.95, 0.0, 2.0, 1/s, horizontal position P gain]
 MPC_Z_P: [REAL32, 1.0, 0.1, 1.5, 1/s, vertical position P gain]
 MPC_XY_VEL_P_ACC: [REAL32, 1.8, 1.2, 5.0, 1/s, horizontal velocity P gain]
