@@ -26,6 +26,7 @@ from fcc.controllers import Controller, VehicleModel
 from fcc.setpoint_table import SetpointTable
 from learnfly import commands as cmds
 from learnfly.commands import Command, CommandError
+from learnfly.records import SetpointRecord
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,7 @@ class FccCore:
         self.last_gcs = -math.inf
         self.gcs_lost = False
         self.events: deque[str] = deque(maxlen=256)
-        self.sent: deque[dict] = deque(maxlen=4096)  # applied set-points (t, j, k, position)
+        self.sent: deque[SetpointRecord] = deque(maxlen=4096)  # the applied set-points
         self._latest_pose: tuple[float, np.ndarray, np.ndarray] | None = None
         self._last_vision_sent = -math.inf
         self._last_vision_capture = -math.inf
@@ -202,7 +203,7 @@ class FccCore:
                 self._next_setpoint = min(self._next_setpoint, tb.start + k_next * tb.t_ilc)
             sp, j, k = self._setpoint(t)
             actions.append(Action("setpoint", {"position": sp, "yaw": self.yaw}))
-            self.sent.append({"t": t, "j": j, "k": k, "position": sp})
+            self.sent.append(SetpointRecord(t, j, k, tuple(float(v) for v in sp)))
         actions.extend(self._pending)  # offboard after the first set-point of a stream
         self._pending.clear()
         return actions
@@ -220,7 +221,7 @@ class FccCore:
             self._next_setpoint = -math.inf
             return
         actions.append(Action(kind, args))
-        self.sent.append({"t": t, "j": j, "k": k, "position": sp})
+        self.sent.append(SetpointRecord(t, j, k, tuple(float(v) for v in sp)))
 
     def _vehicle_state(self) -> VehicleState | None:
         if self._latest_pose is None:
@@ -263,7 +264,7 @@ class FccCore:
             "fcu_mode": self.fcu.mode, "armed": self.fcu.armed, "in_air": self.fcu.in_air,
             "fcu_position": [float(v) for v in self.fcu.position],
             "table_iteration": self.table.iteration if self.table else None,
-            "last_setpoint": None if last is None else [float(v) for v in last["position"]],
+            "last_setpoint": None if last is None else list(last.position),
             "rejected_commands": self.rejected_commands,
             **self.controller.status(),
         }

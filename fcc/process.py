@@ -234,8 +234,9 @@ class FccProcess:
                     AccelerationNed(float(a[0]), float(a[1]), float(a[2])))
             else:
                 offboard.set_position_ned(pos)
-            sent = self.core.sent[-1] if self.core.sent else {}
-            pub_sp.put(msg.encode_json(t, {"j": sent.get("j", -1), "k": sent.get("k", -1),
+            sent = self.core.sent[-1] if self.core.sent else None
+            pub_sp.put(msg.encode_json(t, {"j": sent.j if sent else -1,
+                                           "k": sent.k if sent else -1,
                                            "position": list(map(float, p))}))
         elif k == "attitude":  # MRAC: attitude + normalised thrust (SET_ATTITUDE_TARGET)
             roll, pitch, yaw = quat_to_euler(np.asarray(act.args["q"], dtype=float))

@@ -101,10 +101,10 @@ def _inprocess_link(mission, seed: int, flog):
     def record_fcc(sim, t: float) -> None:
         flog.log_status(veh, t, arena.fcc.status())
         for s in arena.fcc.sent:
-            if s["t"] > sent_before[0]:
-                flog.log_setpoint(veh, s["t"], s["j"], s["position"], k=s["k"])
+            if s.t > sent_before[0]:
+                flog.log_setpoint(veh, s)
         if arena.fcc.sent:
-            sent_before[0] = arena.fcc.sent[-1]["t"]
+            sent_before[0] = arena.fcc.sent[-1].t
 
     arena.sim.add_task(0.05, record_fcc, "log-fcc")
     n_frames = [0]

@@ -25,6 +25,7 @@ from learnfly import commands as cmds
 from learnfly import keys
 from learnfly import messages as msg
 from learnfly.clock import SimClock
+from learnfly.records import RecordError, SetpointRecord
 from learnfly.transport import DEFAULT_ENDPOINT, open_session
 
 log = logging.getLogger("gcs")
@@ -130,10 +131,14 @@ class GcsNode:
         m = msg.receive(sample, msg.decode_json, "set-point", log)
         if m is None:
             return
-        if self.log is not None and m.get("t") is not None:
+        try:
+            rec = SetpointRecord.from_dict(m)
+        except RecordError as exc:
+            log.warning("bad set-point message: %s", exc)
+            return
+        if self.log is not None:
             with self._lock:
-                self.log.log_setpoint(self.vehicle, m["t"], m.get("j", -1), m["position"],
-                                      k=m.get("k", -1))
+                self.log.log_setpoint(self.vehicle, rec)
 
     def _heartbeat_loop(self) -> None:
         while not self._stop.is_set():

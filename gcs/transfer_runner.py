@@ -19,6 +19,7 @@ sim time shifted); the iteration records carry ``case``, ``vehicle`` and ``contr
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -78,8 +79,8 @@ class _ShiftedLog:
     def log_mocap(self, body, t, *a, **kw):
         return self.flog.log_mocap(body, t + self.offset, *a, **kw)
 
-    def log_setpoint(self, veh, t, *a, **kw):
-        return self.flog.log_setpoint(veh, t + self.offset, *a, **kw)
+    def log_setpoint(self, veh, rec):
+        return self.flog.log_setpoint(veh, dataclasses.replace(rec, t=rec.t + self.offset))
 
 
 @dataclass

@@ -54,6 +54,7 @@ def status_topic(veh: str) -> str:
 
 
 EVENTS_TOPIC = "/events"
+PROVENANCE_TOPIC = "/provenance"
 ITERATION_TOPIC = "/iteration"
 
 _VEC3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
@@ -94,10 +95,10 @@ TELEMETRY = _obj("learnfly.FcuTelemetry", {
 
 SETPOINT = _obj("learnfly.Setpoint", {
     "t": {**_T, "description": "sim time the set-point was sent"},
-    "j": {"type": "integer", "description": "index in the set-point table (sample k of U_j)"},
-    "U": {**_VEC3, "description": "applied position set-point, m, NED"},
-    "iteration": {"type": ["integer", "null"], "description": "ILC trial j, if any"},
-}, ["t", "j", "U"])
+    "j": {"type": "integer", "description": "ILC trial (iteration) of its table; -1: none"},
+    "k": {"type": "integer", "description": "sample k of the table U_j; -1: none"},
+    "position": {**_VEC3, "description": "applied position set-point, m, NED"},
+}, ["t", "j", "k", "position"], open_=False)
 
 STATUS = _obj("learnfly.FccStatus", {"t": _T}, ["t"])
 
@@ -110,3 +111,13 @@ ITERATION = _obj("learnfly.Iteration", {
     "t_ilc": {"type": "number", "description": "sample time of the tables, s"},
     "model": {"description": "identified/learning model used for the update"},
 }, ["t", "j", "phase"])
+
+PROVENANCE = _obj("learnfly.Provenance", {
+    "t": _T,
+    "project_version": {"type": "string"},
+    "git_revision": {"type": ["string", "null"], "description": "commit, if known"},
+    "mission_file": {"type": ["string", "null"], "description": "path of the mission file"},
+    "mission_text": {"type": ["string", "null"], "description": "the mission file as flown"},
+    "vehicles": {"type": "object", "description": "per vehicle: file, profile, text, PX4 "
+                 "parameters as flown"},
+}, ["t", "project_version"])

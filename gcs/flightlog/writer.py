@@ -41,6 +41,7 @@ from foxglove import channels as fch
 from foxglove import messages as fm
 
 from gcs.flightlog import schemas as sch
+from learnfly.records import IterationRecord, SetpointRecord
 
 MAX_CHUNK = 32 * 1024
 _SMALL = 2 * 1024  # largest message that shares a chunk; bigger ones get a chunk of their own
@@ -350,13 +351,13 @@ class FlightLog:
         return self._guard(topic, lambda: self._log_json(
             topic, sch.TELEMETRY, self._t_ns(t), {"t": float(t), **data}))
 
-    def log_setpoint(self, veh: str, t: float, j: int, U: Sequence[float],
-                     **extra: Any) -> bool:
-        """A set-point as sent: ``/fcc/<veh>/setpoint`` (JSON; table index ``j``, applied U)."""
+    def log_setpoint(self, veh: str, rec: SetpointRecord) -> bool:
+        """A set-point as the FCC sent it: ``/fcc/<veh>/setpoint`` (JSON
+        :class:`learnfly.records.SetpointRecord`: trial ``j``, sample ``k``, position)."""
         topic = sch.setpoint_topic(veh)
         return self._guard(topic, lambda: self._log_json(
-            topic, sch.SETPOINT, self._t_ns(t),
-            {"t": float(t), "j": int(j), "U": _finite("U", U, len(U)), **extra}))
+            topic, sch.SETPOINT, self._t_ns(rec.t),
+            {**rec.to_dict(), "position": _finite("position", rec.position, 3)}))
 
     def log_status(self, veh: str, t: float, data: Mapping[str, Any]) -> bool:
         """FCC status ``/fcc/<veh>/status`` (JSON; mode, controller internals, ...)."""
@@ -379,6 +380,20 @@ class FlightLog:
             self._write(topic, t_ns, ch, msg, 64 + len(str(text)) + len(name))
 
         return self._guard(topic, go)
+
+    def log_iteration(self, rec: IterationRecord) -> bool:
+        """The ``/iteration`` record of a trial (:class:`learnfly.records.IterationRecord`),
+        then flush."""
+        d = rec.to_dict()
+        t, j, phase = d.pop("t"), d.pop("j"), d.pop("phase")
+        return self.mark_iteration(t, j, phase, **d)
+
+    def log_provenance(self, t: float, data: Mapping[str, Any]) -> bool:
+        """What the run was made of: ``/provenance`` (JSON; mission and vehicle files, PX4
+        parameters, project version, git revision), written once at the start."""
+        topic = sch.PROVENANCE_TOPIC
+        return self._guard(topic, lambda: self._log_json(
+            topic, sch.PROVENANCE, self._t_ns(t), {"t": float(t), **data}))
 
     def mark_iteration(self, t: float, j: int, phase: str, **data: Any) -> bool:
         """Iteration marker ``/iteration`` (JSON), then flush.

@@ -51,7 +51,7 @@ def test_flies_on_mocap_alone_hover_and_eight(arena):
     keep = tl <= ref.duration + 1e-9
     err = e_pos(pl[keep, :2], ref.position(tl[keep])[:, :2])
     assert 0.2 < err < 1.2  # no learning yet: the closed loop of eq. (9.12) lags the eight
-    applied = [s for s in a.fcc.sent if s["j"] == 0]
+    applied = [s for s in a.fcc.sent if s.j == 0]
     assert len(applied) >= ref.duration * 20
     a.command(cmds.Land())
     assert a.run_until(lambda s: s.sim.landed_state == LandedState.ON_GROUND, 15.0)

@@ -32,7 +32,7 @@ def test_switch_to_l1_in_flight_holds_and_reports_internals():
     st = a.fcc.status()
     assert st["controller"] == "l1" and "sigma_hat" in str(st["internals"])
     assert np.linalg.norm(a.truth.position - [0.0, 0.0, -2.0]) < 0.05
-    rate = sum(1 for s in a.fcc.sent if s["t"] > a.sim.t - 1.0)
+    rate = sum(1 for s in a.fcc.sent if s.t > a.sim.t - 1.0)
     assert rate == pytest.approx(100, abs=3)  # 100 Hz with an adaptive controller
     a.command(cmds.SelectController(name="px4"))
     a.run(2.0)

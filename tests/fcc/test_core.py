@@ -62,12 +62,12 @@ def test_table_playback_records_what_was_sent():
     U = np.column_stack([np.linspace(0, 1, 21), np.zeros(21)])
     core.on_command(0.0, cmds.Table(t_ilc=0.05, U=U.tolist(), start=0.5, iteration=3))
     _run(core, 0.0, 2.0)
-    table_sent = [s for s in core.sent if s["j"] == 3 and s["k"] >= 0]
+    table_sent = [s for s in core.sent if s.j == 3 and s.k >= 0]
     assert len(table_sent) == pytest.approx(30, abs=1)  # from t = 0.5 s on
     for s in table_sent:
-        assert s["position"][0] == pytest.approx(U[s["k"], 0])
-    before = [s for s in core.sent if s["j"] == 3 and s["k"] < 0]
-    assert all(np.allclose(s["position"], core.target) for s in before)  # hold until start
+        assert s.position[0] == pytest.approx(U[s.k, 0])
+    before = [s for s in core.sent if s.j == 3 and s.k < 0]
+    assert all(np.allclose(s.position, core.target) for s in before)  # hold until start
 
 
 def test_a_refused_command_is_counted_and_changes_nothing():

@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from learnfly.records import SetpointRecord
+
 VEH = "antx"
 RATES = {"truth": 240, "mocap": 100, "telemetry": 50, "setpoint": 20, "status": 20}
 T_ILC = 0.05
@@ -54,7 +56,7 @@ def calls(duration: float = 10.0, seed: int = 0) -> Iterator[tuple[str, tuple, d
         yield "log_truth", (VEH, t, p, q, v, rng.normal(0.0, 0.1, 3)), {"flags": 2}
         if k % (RATES["truth"] // 20) == 0:  # the 20 Hz streams (k multiple of 12)
             j = k // (RATES["truth"] // 20)
-            yield "log_setpoint", (VEH, t, j, U_j[min(j, N - 1)]), {"iteration": 0}
+            yield "log_setpoint", (VEH, SetpointRecord(t, 0, j, tuple(U_j[min(j, N - 1)]))), {}
             yield "log_status", (VEH, t, {"mode": "OFFBOARD", "table_j": j,
                                           "gcs_alive": True, "i_err": rng.normal(0, 1, 3)}), {}
         if _due(k, RATES["telemetry"]):

@@ -19,6 +19,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from gcs.flightlog import MAX_CHUNK, FlightLog, read_iterations, read_log
 from gcs.flightlog.__main__ import main as cli_main
+from learnfly.records import SetpointRecord
 from tests.flightlog import synth
 
 DURATION = 10.0
@@ -56,7 +57,8 @@ def _expected(duration: float = DURATION, seed: int = 0) -> dict[str, list[tuple
             if valid:
                 exp[f"/mocap/{v}/pose"].append((_ns(kw["t_publish"]), (list(p), list(q), tc)))
         elif name == "log_setpoint":
-            exp[f"/fcc/{v}/setpoint"].append((_ns(a[1]), (a[2], list(a[3]))))
+            rec = a[1]
+            exp[f"/fcc/{v}/setpoint"].append((_ns(rec.t), (rec.k, list(rec.position))))
         elif name == "log_status":
             exp[f"/fcc/{v}/status"].append((_ns(a[1]), a[2]["table_j"]))
         elif name == "log_telemetry":
@@ -101,7 +103,8 @@ def test_round_trip_is_exact(run):
         assert _pq(m) == (p, q) and m["timestamp"] == _ns(tc) and m["frame_id"] == "ned"
     assert [m["valid"] for m in log[f"/mocap/{v}/tracking"].messages] == [True, False, True]
     sp = log[f"/fcc/{v}/setpoint"]
-    assert [(m["j"], m["U"]) for m in sp.messages] == [r[1] for r in exp[f"/fcc/{v}/setpoint"]]
+    assert [(m["k"], m["position"]) for m in sp.messages] == \
+        [r[1] for r in exp[f"/fcc/{v}/setpoint"]]
     assert [m["table_j"] for m in log[f"/fcc/{v}/status"].messages] == \
         [r[1] for r in exp[f"/fcc/{v}/status"]]
     assert [m["position"] for m in log[f"/fcu/{v}/telemetry"].messages] == \
@@ -229,15 +232,15 @@ def test_non_finite_is_refused_not_fatal(tmp_path):
         assert not log.log_truth(v, 0.1, [np.nan, 0, -1], [1, 0, 0, 0], [0, 0, 0], [0, 0, 0])
         assert not log.log_truth(v, 0.1, [0, 0, -1], [1, 0, 0, 0], [np.inf, 0, 0], [0, 0, 0])
         assert not log.log_mocap(v, 0.1, [0, 0, 0], [np.nan, 0, 0, 0])
-        assert not log.log_setpoint(v, 0.1, 3, [1.0, float("nan"), -2.0])
+        assert not log.log_setpoint(v, SetpointRecord(0.1, 0, 3, (1.0, float("nan"), -2.0)))
         assert not log.log_telemetry(v, 0.1, {"position": np.array([0.0, np.nan, 0.0])})
         assert not log.mark_iteration(0.1, 0, "stop", Y_j=np.full((4, 3), np.nan))
         assert not log.log_status(v, float("nan"), {"mode": "HOLD"})
         assert not log.log_status(v, -1.0, {"mode": "HOLD"})
         assert log.log_status(v, 0.2, {"mode": "HOLD", "yaw_sp": None})  # None = not set
         for k in range(120):
-            log.log_setpoint(v, 0.3 + k / 20, k, [0.0, 0.0, np.nan])
-        assert log.log_setpoint(v, 7.0, 1, [0.0, 0.0, -2.0])
+            log.log_setpoint(v, SetpointRecord(0.3 + k / 20, 0, k, (0.0, 0.0, np.nan)))
+        assert log.log_setpoint(v, SetpointRecord(7.0, 0, 1, (0.0, 0.0, -2.0)))
     out = read_log(tmp_path / "run.mcap")
     assert out.complete
     assert len(out[f"/world/{v}/truth"]) == 1 and len(out[f"/fcc/{v}/setpoint"]) == 1
