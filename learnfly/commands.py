@@ -62,29 +62,18 @@ def _integer(name: str, value: Any, lo: int, hi: int) -> int:
     return int(v)
 
 
-@dataclass(frozen=True)
-class Heartbeat:
-    kind: ClassVar[str] = "heartbeat"
+def _bare(kind: str, doc: str) -> type:
+    """A command without fields (frozen dataclass whose class attribute ``kind`` names it)."""
+    cls = dataclass(frozen=True)(type(kind.capitalize(), (), {"kind": kind, "__doc__": doc}))
+    cls.__module__ = __name__
+    return cls
 
 
-@dataclass(frozen=True)
-class Arm:
-    kind: ClassVar[str] = "arm"
-
-
-@dataclass(frozen=True)
-class Disarm:
-    kind: ClassVar[str] = "disarm"
-
-
-@dataclass(frozen=True)
-class Hold:
-    kind: ClassVar[str] = "hold"
-
-
-@dataclass(frozen=True)
-class Land:
-    kind: ClassVar[str] = "land"
+Heartbeat = _bare("heartbeat", "The GCS is alive (sent at 10 Hz of sim time).")
+Arm = _bare("arm", "Arm the vehicle (PX4 pre-arm checks apply).")
+Disarm = _bare("disarm", "Disarm the vehicle.")
+Hold = _bare("hold", "Hold the current position (offboard position set-points).")
+Land = _bare("land", "Land where the vehicle is (PX4 AUTO.LAND).")
 
 
 @dataclass(frozen=True)

@@ -28,25 +28,19 @@ def segment(name: str) -> str:
     return name
 
 
-def truth_key(vehicle: str) -> str:
-    return f"{ROOT}/world/{segment(vehicle)}/truth"
+def _key(template: str):
+    """A key function: ``template`` with one checked segment (the vehicle or body name)."""
+
+    def key(name: str) -> str:
+        return f"{ROOT}/" + template.format(segment(name))
+
+    key.__doc__ = f"``{ROOT}/{template.format('<name>')}``"
+    return key
 
 
-def mocap_key(body: str) -> str:
-    return f"{ROOT}/mocap/{segment(body)}/pose"
-
-
-def command_key(vehicle: str) -> str:
-    return f"{ROOT}/fcc/{segment(vehicle)}/command"
-
-
-def status_key(vehicle: str) -> str:
-    return f"{ROOT}/fcc/{segment(vehicle)}/status"
-
-
-def setpoint_key(vehicle: str) -> str:
-    return f"{ROOT}/fcc/{segment(vehicle)}/setpoint"
-
-
-def telemetry_key(vehicle: str) -> str:
-    return f"{ROOT}/fcu/{segment(vehicle)}/telemetry"
+truth_key = _key("world/{}/truth")
+mocap_key = _key("mocap/{}/pose")
+command_key = _key("fcc/{}/command")
+status_key = _key("fcc/{}/status")
+setpoint_key = _key("fcc/{}/setpoint")
+telemetry_key = _key("fcu/{}/telemetry")

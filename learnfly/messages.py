@@ -44,21 +44,22 @@ def decode_mocap(raw: bytes) -> dict[str, Any]:
     return values
 
 
-def _plain(value: Any) -> Any:
+def plain(value: Any) -> Any:
+    """``value`` with NumPy arrays and scalars as plain Python lists and numbers."""
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
+        return {k: plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
+        return [plain(v) for v in value]
     return value
 
 
 def encode_json(t: float, body: dict[str, Any]) -> bytes:
     """A versioned JSON message; NaN/inf become null (JSON has neither)."""
-    msg = {"v": JSON_VERSION, "t": t, **_plain(body)}
+    msg = {"v": JSON_VERSION, "t": t, **plain(body)}
     return json.dumps(_nan_to_none(msg), allow_nan=False).encode()
 
 

@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from learnfly.messages import plain
+
 MAX_SAMPLES = 100_000
 
 
@@ -63,14 +65,6 @@ def _array(d: Mapping[str, Any], key: str, table: bool = True) -> np.ndarray:
     if a.size == 0 or a.size > 16 * MAX_SAMPLES or not np.all(np.isfinite(a)):
         raise RecordError(f"field {key!r} must be a non-empty array of finite numbers")
     return a
-
-
-def _plain(v: Any) -> Any:
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
 
 
 @dataclass(frozen=True)
@@ -136,7 +130,7 @@ class IterationRecord:
                 v = getattr(self, k)
                 if isinstance(v, float) and math.isnan(v):
                     v = None
-                out[k] = dict(v) if isinstance(v, Mapping) else _plain(v)
+                out[k] = dict(v) if isinstance(v, Mapping) else plain(v)
         return out
 
     @staticmethod
