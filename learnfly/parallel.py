@@ -1,7 +1,8 @@
 """Monte Carlo as a map of one pure function over independent runs (docs/architecture.md).
 
-Any ``concurrent.futures.Executor`` works (a Dask or Ray executor on a cluster); by default a
-process pool on this machine, or a plain loop when ``workers == 1``.
+Any ``concurrent.futures.Executor`` works; on a cluster, Dask's
+(``distributed.Client(...).get_executor()``). By default a process pool on this machine, or a
+plain loop when ``workers == 1``.
 """
 
 from __future__ import annotations
