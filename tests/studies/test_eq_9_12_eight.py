@@ -52,3 +52,16 @@ def test_script_prints_json(capsys):
 def test_eight_limits_are_2_22_and_5_24():
     out = eight_limits.limits(step=1e-4)
     assert round(out["v_max"], 2) == 2.22 and round(out["a_max"], 2) == 5.24
+
+
+def test_the_docs_quote_what_the_scripts_print():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    vehicles = (root / "docs" / "vehicles.md").read_text()
+    e = eq_9_12_eight.first_trial(dt=5e-3)["e_pos"]
+    assert f'"e_pos": {e:.4f}' in vehicles and f"{e:.2f} m" in vehicles
+    lim = eight_limits.limits(step=1e-4)
+    for doc in ("vehicles.md", "reproduction.md"):
+        text = (root / "docs" / doc).read_text()
+        assert f"{lim['v_max']:.2f} m/s" in text and f"{lim['a_max']:.2f} m/s²" in text
