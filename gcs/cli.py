@@ -192,9 +192,14 @@ def _mocap(args: argparse.Namespace) -> int:
 
 
 def _learn(args: argparse.Namespace) -> int:
+    from gcs.flightlog import LogError
     from gcs.learn import relearn
 
-    rows = relearn(args.log)
+    try:
+        rows = relearn(args.log)
+    except LogError as exc:
+        print(f"gcs learn: {exc}", file=sys.stderr)
+        return 2
     for r in rows:
         print(f"j = {r.j}: recomputed U_{r.j + 1} from the log; max |difference| to the flown "
               f"set-points = {r.max_abs_diff:.3e} m")
@@ -202,9 +207,14 @@ def _learn(args: argparse.Namespace) -> int:
 
 
 def _review(args: argparse.Namespace) -> int:
+    from gcs.flightlog import LogError
     from gcs.review import review
 
-    text, report = review(args.log, args.out)
+    try:
+        text, report = review(args.log, args.out)
+    except LogError as exc:
+        print(f"gcs review: {exc}", file=sys.stderr)
+        return 2
     print(text)
     print(f"report: {report}")
     return 0

@@ -1,56 +1,90 @@
 """``gcs learn RUN.mcap``: redo the offline learning from the log alone (principle 5).
 
-Rebuilds the lifted model and the learner from the iteration records, replays the updates
-of the trials in order (K-ILC carries its filter state across trials), and compares each
-``U_{j+1}`` with the one the runner flew.
+Reads the ``/iteration`` records as :class:`learnfly.records.IterationRecord` (a malformed
+record is a :class:`gcs.flightlog.LogError` naming the field), rebuilds the lifted model and
+the learner from the first trial's record, replays the updates of the trials in order
+(K-ILC carries its filter state across trials) and compares each recomputed ``U_{j+1}``
+with the one the runner flew. A transfer-mission log is replayed per ``case``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from gcs.flightlog import read_iterations
+from gcs.flightlog import LogError, iteration_records
 from gcs.learning import LiftedModel
-from gcs.learning.factory import build_learner
+from gcs.learning.factory import Learner, build_learner
+from learnfly.records import IterationRecord
 
 
 @dataclass(frozen=True)
 class Relearned:
+    """One replayed update: trial ``j``, the recomputed and the flown ``U_{j+1}``."""
+
     j: int
     U_next: np.ndarray  # recomputed
     U_logged: np.ndarray  # what the runner used for trial j + 1
-    max_abs_diff: float
+    max_abs_diff: float  # m
+    case: str | None = None  # transfer-mission case; None for a learning mission
 
 
-def learner_from_record(rec: dict):
-    model = LiftedModel(np.asarray(rec["markov"], dtype=float), float(rec["t_ilc"]),
-                        int(rec["shift"]), int(rec.get("delay_steps", 0)))
-    learner = build_learner(rec["algorithm"], model, rec["params"])
+def learner_from_record(rec: IterationRecord) -> Learner:
+    """The learner the runner used, from a ``stop`` record's model and parameters."""
+    model = LiftedModel(rec.markov, rec.t_ilc, rec.shift, rec.delay_steps)
+    try:
+        learner = build_learner(rec.algorithm, model, rec.params)
+    except KeyError as exc:
+        raise LogError(f"/iteration record of trial j = {rec.j}: field 'params' lacks "
+                       f"{exc.args[0]!r}") from None
+    except ValueError as exc:
+        raise LogError(f"/iteration record of trial j = {rec.j}: {exc}") from None
     if learner is None:
-        raise ValueError("iteration records of algorithm 'none': nothing to learn")
+        raise LogError("iteration records of algorithm 'none': nothing to learn")
     return learner
 
 
-def stop_records(path) -> list[dict]:
-    recs = [r for r in read_iterations(path) if r.get("phase") == "stop" and "U_j" in r]
+def trials(path: str | Path) -> list[IterationRecord]:
+    """The ``stop`` records of a run's trials, in trial order (one learning mission, or
+    every case of a transfer mission, each case in order)."""
+    recs = [r for r in iteration_records(path) if r.phase == "stop"]
+    bare = [r.j for r in recs if not r.has_learning]
+    if bare and len(bare) < len(recs):
+        raise LogError(f"{path}: the stop records of trials j = {bare} have no learning "
+                       f"data (field 'U_j' is missing) while the others have")
+    recs = [r for r in recs if r.has_learning]
     if not recs:
-        raise ValueError(f"{path}: no iteration records (was the run logged by gcs fly?)")
-    return sorted(recs, key=lambda r: r["j"])
+        raise LogError(f"{path}: no iteration records (was the run logged by gcs fly?)")
+    return sorted(recs, key=lambda r: (str(r.tags.get("case", "")), r.j))
 
 
-def relearn(path) -> list[Relearned]:
+def stop_records(path: str | Path) -> list[dict]:
+    """:func:`trials` as dicts (``IterationRecord.to_dict``), for callers that index."""
+    return [r.to_dict() for r in trials(path)]
+
+
+def relearn(path: str | Path) -> list[Relearned]:
     """Recompute ``U_{j+1}`` for every logged trial that was followed by an update."""
-    recs = stop_records(path)
-    learner = learner_from_record(recs[0])
+    groups: dict[str | None, list[IterationRecord]] = {}
+    for r in trials(path):
+        groups.setdefault(r.tags.get("case"), []).append(r)
     out = []
-    for rec in recs:
-        if rec.get("last"):
-            break
-        step = learner.update(np.asarray(rec["U_j"]), np.asarray(rec["Y_j"]),
-                              np.asarray(rec["Y_d"]))
-        U_log = np.asarray(rec["U_next"])
-        out.append(Relearned(rec["j"], np.asarray(step.U_next), U_log,
-                             float(np.max(np.abs(np.asarray(step.U_next) - U_log)))))
+    for case, recs in groups.items():
+        js = [r.j for r in recs]
+        if js != list(range(js[0], js[0] + len(js))) or js[0] != 0:
+            raise LogError(f"{path}: trials j = {js}{'' if case is None else f' of {case}'}"
+                           " are not 0, 1, 2, ...: the updates cannot be replayed in order")
+        learner = learner_from_record(recs[0])
+        for rec in recs:
+            if rec.last:
+                break
+            step = learner.update(rec.U_j, rec.Y_j, rec.Y_d)
+            U = np.asarray(step.U_next)
+            if U.shape != rec.U_next.shape:
+                raise LogError(f"/iteration record of trial j = {rec.j}: field 'U_next' has "
+                               f"shape {rec.U_next.shape}, the update gives {U.shape}")
+            out.append(Relearned(rec.j, U, rec.U_next,
+                                 float(np.max(np.abs(U - rec.U_next))), case))
     return out

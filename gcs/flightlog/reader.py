@@ -25,6 +25,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_protobuf.decoder import DecoderFactory
 
 from gcs.flightlog import schemas as sch
+from learnfly.records import IterationRecord, RecordError
 
 
 def _pb_to_dict(msg: Any) -> Any:
@@ -56,6 +57,7 @@ class TopicData:
     encoding: str
     log_time_ns: np.ndarray
     messages: list[dict[str, Any]]
+    schema_data: bytes = b""  # the channel's schema as stored (JSON schema text for JSON)
 
     def __len__(self) -> int:
         return len(self.messages)
@@ -209,10 +211,37 @@ def read_log(path: str | Path, topics: set[str] | None = None) -> LogData:
         ch = next(c for c, _ in channels.values() if c.topic == topic)
         srec = schemas.get(ch.schema_id)
         out[topic] = TopicData(topic, srec.name if srec else "", ch.message_encoding,
-                               np.asarray(ts, dtype=np.int64), msgs[topic])
+                               np.asarray(ts, dtype=np.int64), msgs[topic],
+                               bytes(srec.data) if srec else b"")
     return LogData(path, size, out, metadata, complete, bytes_ok, error, chunks)
 
 
 def read_iterations(path: str | Path) -> list[dict[str, Any]]:
-    """The iteration records of a run (what ``gcs learn`` needs), truncated files too."""
+    """The iteration records of a run as logged (dicts), truncated files too."""
     return read_log(path, topics={sch.ITERATION_TOPIC}).iterations()
+
+
+class LogError(ValueError):
+    """A log that lacks what was asked of it, or holds a malformed record."""
+
+
+def iteration_records(path: str | Path) -> list[IterationRecord]:
+    """The ``/iteration`` records of a run, validated into
+    :class:`learnfly.records.IterationRecord` (truncated files too).
+
+    Raises
+    ------
+    LogError
+        naming the record (index, sim time, trial) and the field that is missing,
+        mistyped, mis-sized or not finite.
+    """
+    out = []
+    for i, d in enumerate(read_iterations(path)):
+        try:
+            out.append(IterationRecord.from_dict(d))
+        except RecordError as exc:
+            t = d.get("t") if isinstance(d, dict) else None
+            j = d.get("j") if isinstance(d, dict) else None
+            raise LogError(f"{path}: {sch.ITERATION_TOPIC} record #{i} (t = {t!r:.20}, "
+                           f"j = {j!r:.20}): {exc}") from None
+    return out

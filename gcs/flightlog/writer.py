@@ -27,7 +27,6 @@ topic). Use ``None`` for "not set" in JSON payloads.
 from __future__ import annotations
 
 import atexit
-import json
 import math
 import threading
 import time
@@ -41,6 +40,7 @@ from foxglove import channels as fch
 from foxglove import messages as fm
 
 from gcs.flightlog import schemas as sch
+from gcs.flightlog.encode import NonFiniteError, dumps, finite, stamp
 from learnfly.records import IterationRecord, SetpointRecord
 
 MAX_CHUNK = 32 * 1024
@@ -51,38 +51,6 @@ _LEVELS = {"debug": fm.LogLevel.Debug, "info": fm.LogLevel.Info,
 _COMPRESSION = {"zstd": fmcap.MCAPCompression.Zstd, "lz4": fmcap.MCAPCompression.Lz4,
                 None: None}
 _SQRT1_2 = math.sqrt(0.5)
-
-
-class NonFiniteError(ValueError):
-    """A message field is NaN or infinite (caught inside the writer, never raised out)."""
-
-
-def _json_default(o: Any) -> Any:
-    if hasattr(o, "tolist"):  # numpy arrays and scalars
-        return o.tolist()
-    if isinstance(o, (set, frozenset, tuple)):
-        return list(o)
-    raise TypeError(f"cannot write {type(o).__name__} to a JSON channel")
-
-
-def _dumps(d: Mapping[str, Any]) -> str:
-    try:
-        return json.dumps(d, allow_nan=False, default=_json_default, separators=(",", ":"))
-    except ValueError as exc:  # json raises ValueError("Out of range float values ...")
-        raise NonFiniteError(str(exc)) from exc
-
-
-def _finite(name: str, values: Sequence[float], n: int) -> list[float]:
-    v = [float(x) for x in values]
-    if len(v) != n:
-        raise ValueError(f"{name} has {len(v)} elements, expected {n}")
-    if not all(math.isfinite(x) for x in v):
-        raise NonFiniteError(f"{name} = {v}")
-    return v
-
-
-def _stamp(t_ns: int) -> fm.Timestamp:
-    return fm.Timestamp(t_ns // 1_000_000_000, t_ns % 1_000_000_000)
 
 
 class FlightLog:
@@ -247,18 +215,18 @@ class FlightLog:
     @staticmethod
     def _pose_parts(position: Sequence[float],
                     quaternion: Sequence[float]) -> tuple[fm.Vector3, fm.Quaternion]:
-        p = _finite("position", position, 3)
-        w, x, y, z = _finite("quaternion", quaternion, 4)
+        p = finite("position", position, 3)
+        w, x, y, z = finite("quaternion", quaternion, 4)
         return fm.Vector3(x=p[0], y=p[1], z=p[2]), fm.Quaternion(x=x, y=y, z=z, w=w)
 
     def _pose_msg(self, t_ns: int, position: Sequence[float], quaternion: Sequence[float],
                   frame_id: str) -> fm.PoseInFrame:
         p, q = self._pose_parts(position, quaternion)
-        return fm.PoseInFrame(timestamp=_stamp(t_ns), frame_id=frame_id,
+        return fm.PoseInFrame(timestamp=stamp(t_ns), frame_id=frame_id,
                               pose=fm.Pose(position=p, orientation=q))
 
     def _log_json(self, topic: str, schema: dict, t_ns: int, payload: dict) -> None:
-        s = _dumps(payload)
+        s = dumps(payload)
         self._write(topic, t_ns, self._channel(topic, None, schema), s, len(s))
 
     def _guard(self, topic: str, fn: Any) -> bool:
@@ -275,7 +243,7 @@ class FlightLog:
     # ---- the arena's channels -------------------------------------------------------
     def log_truth(self, veh: str, t: float, position: Sequence[float],
                   quaternion: Sequence[float], velocity: Sequence[float],
-                  rates: Sequence[float], flags: int | None = None, **extra: Any) -> bool:
+                  rates: Sequence[float], flags: int | None = None) -> bool:
         """World truth of a vehicle (the ``world.truth`` payload fields, ~240 Hz).
 
         Writes ``/world/<veh>/truth`` (PoseInFrame, frame ``ned``), ``/world/<veh>/tf``
@@ -287,15 +255,15 @@ class FlightLog:
         def go() -> None:
             t_ns = self._t_ns(t)
             pose = self._pose_msg(t_ns, position, quaternion, sch.FRAME_NED)
-            twist = {"t": float(t), "velocity": _finite("velocity", velocity, 3),
-                     "rates": _finite("rates", rates, 3),
-                     "quaternion": [float(q) for q in quaternion], **extra}
+            twist = {"t": float(t), "velocity": finite("velocity", velocity, 3),
+                     "rates": finite("rates", rates, 3),
+                     "quaternion": [float(q) for q in quaternion]}
             if flags is not None:
                 twist["on_ground"] = bool(int(flags) & 1)
                 twist["armed"] = bool(int(flags) & 2)
-            s = _dumps(twist)
+            s = dumps(twist)
             p, q = self._pose_parts(position, quaternion)
-            tf = fm.FrameTransform(timestamp=_stamp(t_ns), parent_frame_id=sch.FRAME_NED,
+            tf = fm.FrameTransform(timestamp=stamp(t_ns), parent_frame_id=sch.FRAME_NED,
                                    child_frame_id=veh, translation=p, rotation=q)
             self._static_tf(t_ns)
             self._write(topic, t_ns, self._channel(topic, fch.PoseInFrameChannel), pose, 100)
@@ -311,7 +279,7 @@ class FlightLog:
         if self._static_done:
             return
         self._static_done = True
-        tf = fm.FrameTransform(timestamp=_stamp(t_ns), parent_frame_id=sch.FRAME_WORLD_ENU,
+        tf = fm.FrameTransform(timestamp=stamp(t_ns), parent_frame_id=sch.FRAME_WORLD_ENU,
                                child_frame_id=sch.FRAME_NED,
                                translation=fm.Vector3(x=0.0, y=0.0, z=0.0),
                                # 180 deg about (1, 1, 0)/sqrt 2: x_ned = y_enu, z_ned = -z_enu
@@ -346,7 +314,8 @@ class FlightLog:
         return self._guard(topic, go)
 
     def log_telemetry(self, veh: str, t: float, data: Mapping[str, Any]) -> bool:
-        """FCU telemetry digest ``/fcu/<veh>/telemetry`` (JSON; any fields, see schema)."""
+        """FCU telemetry ``/fcu/<veh>/telemetry`` (JSON, the fields of the Zenoh
+        ``learnfly/fcu/<veh>/telemetry`` payload: :data:`schemas.TELEMETRY`)."""
         topic = sch.telemetry_topic(veh)
         return self._guard(topic, lambda: self._log_json(
             topic, sch.TELEMETRY, self._t_ns(t), {"t": float(t), **data}))
@@ -357,10 +326,11 @@ class FlightLog:
         topic = sch.setpoint_topic(veh)
         return self._guard(topic, lambda: self._log_json(
             topic, sch.SETPOINT, self._t_ns(rec.t),
-            {**rec.to_dict(), "position": _finite("position", rec.position, 3)}))
+            {**rec.to_dict(), "position": finite("position", rec.position, 3)}))
 
     def log_status(self, veh: str, t: float, data: Mapping[str, Any]) -> bool:
-        """FCC status ``/fcc/<veh>/status`` (JSON; mode, controller internals, ...)."""
+        """FCC status ``/fcc/<veh>/status`` (JSON, ``FccCore.status()`` with the controller
+        internals: :data:`schemas.STATUS`)."""
         topic = sch.status_topic(veh)
         return self._guard(topic, lambda: self._log_json(
             topic, sch.STATUS, self._t_ns(t), {"t": float(t), **data}))
@@ -374,7 +344,7 @@ class FlightLog:
 
         def go() -> None:
             t_ns = self._t_ns(t)
-            msg = fm.Log(timestamp=_stamp(t_ns), level=_LEVELS[level], message=str(text),
+            msg = fm.Log(timestamp=stamp(t_ns), level=_LEVELS[level], message=str(text),
                          name=name)
             ch = self._channel(topic, fch.LogChannel)
             self._write(topic, t_ns, ch, msg, 64 + len(str(text)) + len(name))

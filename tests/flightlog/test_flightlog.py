@@ -19,7 +19,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from gcs.flightlog import MAX_CHUNK, FlightLog, read_iterations, read_log
 from gcs.flightlog.__main__ import main as cli_main
-from learnfly.records import SetpointRecord
+from learnfly.records import IterationRecord, SetpointRecord
 from tests.flightlog import synth
 
 DURATION = 10.0
@@ -60,13 +60,15 @@ def _expected(duration: float = DURATION, seed: int = 0) -> dict[str, list[tuple
             rec = a[1]
             exp[f"/fcc/{v}/setpoint"].append((_ns(rec.t), (rec.k, list(rec.position))))
         elif name == "log_status":
-            exp[f"/fcc/{v}/status"].append((_ns(a[1]), a[2]["table_j"]))
+            exp[f"/fcc/{v}/status"].append((_ns(a[1]), a[2]["last_setpoint"]))
         elif name == "log_telemetry":
             exp[f"/fcu/{v}/telemetry"].append((_ns(a[1]), list(a[2]["position"])))
         elif name == "event":
             exp["/events"].append((_ns(a[0]), a[1]))
         elif name == "mark_iteration":
             exp["/iteration"].append((_ns(a[0]), a[2]))
+        elif name == "log_iteration":
+            exp["/iteration"].append((_ns(a[0].t), a[0].phase))
     return exp
 
 
@@ -105,7 +107,7 @@ def test_round_trip_is_exact(run):
     sp = log[f"/fcc/{v}/setpoint"]
     assert [(m["k"], m["position"]) for m in sp.messages] == \
         [r[1] for r in exp[f"/fcc/{v}/setpoint"]]
-    assert [m["table_j"] for m in log[f"/fcc/{v}/status"].messages] == \
+    assert [m["last_setpoint"] for m in log[f"/fcc/{v}/status"].messages] == \
         [r[1] for r in exp[f"/fcc/{v}/status"]]
     assert [m["position"] for m in log[f"/fcu/{v}/telemetry"].messages] == \
         [r[1] for r in exp[f"/fcu/{v}/telemetry"]]
@@ -140,10 +142,12 @@ def test_rates_and_metadata(run):
 def test_iterations_hold_the_learning_data(run):
     its = read_iterations(run)
     assert [(i["j"], i["phase"]) for i in its] == [(0, "start"), (0, "stop")]
-    _, _, kw = next(synth.calls(DURATION, 0))
-    np.testing.assert_array_equal(np.array(its[0]["Y_d"]), kw["Y_d"])
-    np.testing.assert_array_equal(np.array(its[0]["U_j"]), kw["U_j"])
-    assert its[0]["model"] == kw["model"] and its[0]["t_ilc"] == synth.T_ILC
+    (stop,) = [a[0] for name, a, _ in synth.calls(DURATION, 0) if name == "log_iteration"]
+    got = IterationRecord.from_dict(its[1])
+    for name in ("markov", "U_j", "Y_j", "Y_d", "U_next"):  # exact: JSON repr of binary64
+        np.testing.assert_array_equal(getattr(got, name), getattr(stop, name), name)
+    assert got.params == stop.params and (got.t_ilc, got.shift) == (synth.T_ILC, 1)
+    assert math.isnan(got.update_seconds) and its[1]["update_seconds"] is None
 
 
 def test_chunks_at_most_32k(run):
