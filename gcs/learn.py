@@ -65,6 +65,19 @@ def stop_records(path: str | Path) -> list[dict]:
     return [r.to_dict() for r in trials(path)]
 
 
+def _same_learner(recs: list[IterationRecord]) -> None:
+    """The learner is built once, from the first trial: the others must agree with it."""
+    r0 = recs[0]
+    for r in recs[1:]:
+        for name in ("algorithm", "t_ilc", "shift", "delay_steps", "params", "markov"):
+            a, b = getattr(r0, name), getattr(r, name)
+            same = (a.shape == b.shape and np.array_equal(a, b)) if name == "markov" \
+                else a == b
+            if not same:
+                raise LogError(f"/iteration record of trial j = {r.j}: field {name!r} "
+                               f"differs from trial j = {r0.j}'s (one learner per run)")
+
+
 def relearn(path: str | Path) -> list[Relearned]:
     """Recompute ``U_{j+1}`` for every logged trial that was followed by an update."""
     groups: dict[str | None, list[IterationRecord]] = {}
@@ -76,6 +89,7 @@ def relearn(path: str | Path) -> list[Relearned]:
         if js != list(range(js[0], js[0] + len(js))) or js[0] != 0:
             raise LogError(f"{path}: trials j = {js}{'' if case is None else f' of {case}'}"
                            " are not 0, 1, 2, ...: the updates cannot be replayed in order")
+        _same_learner(recs)
         learner = learner_from_record(recs[0])
         for rec in recs:
             if rec.last:

@@ -6,8 +6,14 @@ flushed every 0.2 s of sim time and at iteration boundaries (a ``kill -9`` loses
 See ``docs/flightlog.md``.
 """
 
-from gcs.flightlog.reader import (LogData, LogError, TopicData, iteration_records,
-                                  read_iterations, read_log)
+from gcs.flightlog.reader import (
+                                  LogData,
+                                  LogError,
+                                  TopicData,
+                                  iteration_records,
+                                  read_iterations,
+                                  read_log,
+)
 from gcs.flightlog.writer import MAX_CHUNK, FlightLog
 
 __all__ = ["MAX_CHUNK", "FlightLog", "LogData", "LogError", "TopicData", "iteration_records",
