@@ -31,6 +31,8 @@ def _provenance(log: LogData) -> list[str]:
     lines = ["provenance:",
              f"  learnfly {p.get('project_version')}, git {rev}",
              f"  mission file {p.get('mission_file')}"]
+    if p.get("run"):
+        lines.append("  run " + ", ".join(f"{k} = {v}" for k, v in p["run"].items()))
     for name, v in sorted((p.get("vehicles") or {}).items()):
         files = ", ".join(f.get("path", "?") for f in v.get("files", []))
         lines.append(f"  vehicle {name}: profile {v.get('profile')}, files {files}, "

@@ -3,13 +3,14 @@
 :func:`collect` gathers the mission file as flown, each vehicle's file(s), profile and PX4
 parameter snapshot, the ``learnfly`` version and the git revision of the checkout the
 code runs from (``None`` outside a git checkout). The session writes it once, at the
-start: ``flog.log_provenance(t, collect(mission_path, [(vehicle, profile)]))``.
+start: ``flog.log_provenance(t, collect(mission_path, [(vehicle, profile)], seed=0))``.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
 import subprocess
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -66,14 +67,16 @@ def vehicle_record(name: str, profile: str | None) -> dict[str, Any]:
             "px4_params": {k: float(v) for k, v in desc.param_store().snapshot().items()}}
 
 
-def collect(mission_path: str | Path | None,
-            vehicles: list[tuple[str, str | None]]) -> dict[str, Any]:
+def collect(mission_path: str | Path | None, vehicles: Iterable[tuple[str, str | None]],
+            **run: Any) -> dict[str, Any]:
     """The ``/provenance`` payload (without ``t``; schema ``learnfly.Provenance``).
 
     Parameters
     ----------
     mission_path : the mission file flown (its text is stored), or None.
     vehicles : ``(name, profile)`` of every vehicle; profile None = the file's default.
+    **run : how the session ran it (``link="inprocess"``, ``seed=0``, ...), stored under
+        ``run`` as given (JSON values).
 
     Raises
     ------
@@ -93,4 +96,4 @@ def collect(mission_path: str | Path | None,
             "git_revision": rev, "git_dirty": dirty,
             "mission_file": None if mp is None else str(mission_path),
             "mission_text": None if mp is None else mp.read_text(),
-            "vehicles": out}
+            "vehicles": out, "run": run}

@@ -225,6 +225,8 @@ PROVENANCE = _obj("learnfly.Provenance", {
     "mission_text": {"type": ["string", "null"], "description": "the mission file as flown"},
     "vehicles": {"type": "object", "additionalProperties": _VEHICLE,
                  "description": "per vehicle name: profile, files, PX4 parameters"},
+    "run": {"type": "object", "additionalProperties": True,
+            "description": "how the session ran it (link, seed, ...), as it gave them"},
 }, description="gcs.flightlog.provenance.collect(), written once at the start")
 
 

@@ -12,8 +12,9 @@ is minimised, optionally subject to the input-acceleration bounds (eq. 9.7-9.9):
 Unconstrained: ``(F^T W_e F + W_u + W_du) U = F^T W_e (Y_d - D_hat) + W_du U_j`` (Cholesky,
 factored once).  Constrained, only when the unconstrained optimum violates a bound: a
 primal-dual active-set method on the dual (Schur complement ``S = G M^-1 G^T`` precomputed
-once), verified against the KKT conditions, with a cvxpy problem (built once, DPP
-Parameters) as fallback or on request.  Constraint rows are scaled to integer stencils
+once), verified against the KKT conditions; if it cycles, an interior point
+(:mod:`gcs.learning.ipm`) with a polish on its active set; a cvxpy problem (built once, DPP
+Parameters) as the last fallback or on request.  Constraint rows are scaled to integer stencils
 ``[1, -2, 1]`` and divided by the bound magnitude, so tolerances are relative to the bound.
 """
 
@@ -25,10 +26,11 @@ from typing import Literal
 import numpy as np
 import scipy.linalg as sla
 
+from .ipm import interior_point
+
 __all__ = ["QILCWeights", "AccelBounds", "QILCUpdater", "second_difference", "QPResult"]
 
 Solver = Literal["active_set", "cvxpy", "osqp"]
-DEBUG_IPM = False
 
 
 def second_difference(N: int, t_ilc: float = 1.0) -> np.ndarray:
@@ -229,82 +231,19 @@ class QILCUpdater:
             return None
         return QPResult(U, True, "active_set", n_iter, viol, (up, dn))
 
-    def _GtWG(self, w: np.ndarray) -> np.ndarray:
-        """``G^T diag(w) G`` for the banded stencil of G (pentadiagonal, O(N))."""
-        n = w.shape[0]
-        c = self.G[0, :3]  # [1, -2, 1] / (|bound| t^2)
-        H = np.zeros((self.N, self.N))
-        k = np.arange(n)
-        for a in range(3):
-            for b in range(3):
-                H[k + a, k + b] += c[a] * c[b] * w
-        return H
-
     def _ipm(self, U0: np.ndarray, q: np.ndarray, max_iter: int = 60) -> QPResult | None:
-        """Mehrotra predictor-corrector interior point for ``lo <= G U <= hi``, then a polish.
+        """Interior point (:func:`gcs.learning.ipm.interior_point`), then a polish.
 
-        Newton step on ``(M + G^T (W1 + W2) G) dU = ...`` (dense Cholesky, banded update),
-        slacks ``s1 = hi - G U``, ``s2 = G U - lo`` with multipliers z1, z2.  The polish solves
-        the equality-constrained QP on the identified active set (Schur complement); it is
-        kept if it satisfies the KKT conditions, otherwise the interior solution is returned.
+        The polish solves the equality-constrained QP on the active set the multipliers
+        identify (Schur complement); it is kept if it satisfies the KKT conditions,
+        otherwise the active-set method finishes from that set, else the interior solution
+        is returned.
         """
-        M, G = self.M, self.G
-        n = G.shape[0]
-        U = U0.copy()
-        g = G @ U
-        s1 = np.maximum(self.hi - g, 1.0)
-        s2 = np.maximum(g - self.lo, 1.0)
-        z1 = np.ones(n)
-        z2 = np.ones(n)
-        qn = 1.0 + np.max(np.abs(q))
-        it = 0
-        for it in range(1, max_iter + 1):  # noqa: B007 (count reported)
-            g = G @ U
-            r_d = M @ U - q + G.T @ (z1 - z2)
-            r_p1 = g + s1 - self.hi
-            r_p2 = -g + s2 + self.lo
-            mu = (s1 @ z1 + s2 @ z2) / (2 * n)
-            if DEBUG_IPM:
-                print(it, np.max(np.abs(r_d)), np.max(np.abs(r_p1)), mu)
-            if (np.max(np.abs(r_d)) <= 1e-9 * qn and max(np.max(np.abs(r_p1)),
-                                                         np.max(np.abs(r_p2))) <= 1e-10
-                    and mu <= 1e-10):
-                break
-            W1, W2 = z1 / s1, z2 / s2
-            try:
-                chol = sla.cho_factor(M + self._GtWG(W1 + W2), check_finite=False)
-            except np.linalg.LinAlgError:  # barrier weights ~1e16: as far as IPM goes
-                break
-
-            def step(rc1, rc2, W1=W1, W2=W2, chol=chol, r_d=r_d, r_p1=r_p1, r_p2=r_p2,
-                     s1=s1, s2=s2, z1=z1, z2=z2):
-                t = W1 * r_p1 - rc1 / s1 - W2 * r_p2 + rc2 / s2
-                dU = sla.cho_solve(chol, -r_d - G.T @ t, check_finite=False)
-                Gd = G @ dU
-                ds1 = -r_p1 - Gd
-                ds2 = -r_p2 + Gd
-                dz1 = -(rc1 + z1 * ds1) / s1
-                dz2 = -(rc2 + z2 * ds2) / s2
-                return dU, ds1, ds2, dz1, dz2
-
-            def max_step(x, dx):
-                neg = dx < 0
-                return min(1.0, float(np.min(-x[neg] / dx[neg]))) if neg.any() else 1.0
-
-            aff = step(s1 * z1, s2 * z2)  # predictor (sigma = 0)
-            a_aff = min(max_step(s1, aff[1]), max_step(s2, aff[2]), max_step(z1, aff[3]),
-                        max_step(z2, aff[4]))
-            mu_aff = ((s1 + a_aff * aff[1]) @ (z1 + a_aff * aff[3])
-                      + (s2 + a_aff * aff[2]) @ (z2 + a_aff * aff[4])) / (2 * n)
-            sigma = (mu_aff / mu) ** 3
-            dU, ds1, ds2, dz1, dz2 = step(s1 * z1 + aff[1] * aff[3] - sigma * mu,
-                                          s2 * z2 + aff[2] * aff[4] - sigma * mu)
-            a = 0.995 * min(max_step(s1, ds1), max_step(s2, ds2), max_step(z1, dz1),
-                            max_step(z2, dz2))
-            U, s1, s2 = U + a * dU, s1 + a * ds1, s2 + a * ds2
-            z1, z2 = z1 + a * dz1, z2 + a * dz2
-        else:
+        ip = interior_point(self.M, self.G, self.lo, self.hi, U0, q, max_iter)
+        if ip is None:
             return None
+        G, n, it = self.G, self.G.shape[0], ip.iterations
+        U, s1, s2, z1, z2 = ip.U, ip.s1, ip.s2, ip.z1, ip.z2
         # polish on the active set identified by the multipliers
         self._precompute()
         # active: multiplier dominates the slack, or the row sits on its bound

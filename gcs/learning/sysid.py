@@ -82,10 +82,6 @@ class IdentifiedModel:
         """Dead time [s]."""
         return self.delay_steps * self.dt
 
-    def discrete_ss(self) -> control.StateSpace:
-        """The model without its delay, as a discrete ``control.StateSpace``."""
-        return control.ss(self.A, self.B, self.C, self.D, self.dt)
-
     def continuous_tf(self, method: Literal["zoh", "tustin"] = "zoh") -> control.TransferFunction:
         """Continuous transfer function without the delay (multiply by e^{-delay s})."""
         return control.ss2tf(control.ss(*d2c(self.A, self.B, self.C, self.D, self.dt, method)))

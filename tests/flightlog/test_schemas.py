@@ -27,7 +27,8 @@ MISSION = "missions/eight_antx_silc.yaml"
 @pytest.fixture(scope="module")
 def run(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("schemas")
-    prov = collect(REPO / MISSION, [("antx", None), ("antx_2dof", None)])
+    prov = collect(REPO / MISSION, [("antx", None), ("antx_2dof", None)], link="inprocess",
+                   seed=5)
     with FlightLog(d) as log:
         assert log.log_provenance(0.0, prov)
         synth.write(log, 3.0, seed=5)
@@ -108,6 +109,7 @@ def test_provenance_record(run):
     assert p["mission_file"].endswith(MISSION)
     assert p["mission_text"] == (REPO / MISSION).read_text()
     v = p["vehicles"]
+    assert p["run"] == {"link": "inprocess", "seed": 5}
     assert v["antx"]["profile"] == "base" and v["antx"]["px4_params"]["MPC_THR_HOVER"] > 0
     assert [f["path"] for f in v["antx_2dof"]["files"]] == ["learnfly/vehicles/antx_2dof.yaml",
                                                           "learnfly/vehicles/antx.yaml"]
@@ -129,5 +131,6 @@ def test_summary_lists_provenance_and_telemetry_rate(run):
     assert row.endswith("<- FCU telemetry rate") and " 50.00 " in row
     assert "FCU telemetry /fcu/antx/telemetry: 50.00 Hz" in text
     assert "learnfly 0.1.0, git " in text and f"mission file {REPO / MISSION}" in text
+    assert "  run link = inprocess, seed = 5" in text
     assert "vehicle antx_2dof: profile base, files learnfly/vehicles/antx_2dof.yaml, " \
            "learnfly/vehicles/antx.yaml, " in text
