@@ -1,10 +1,12 @@
-"""Commander core: flight modes, arming, take-off, landing, hold, offboard and failsafes.
+"""Commander core: flight modes, arming, take-off, landing, hold and offboard entry.
 
 A clock-free state machine in PX4's terms (``docs/fcu_sim.md``). Each position-loop
 tick the autopilot calls :meth:`Commander.update` with the estimate; the commander answers
 with what the controllers should track: a :class:`TrajectorySetpoint`, an
-:class:`AttitudeSetpoint`, or nothing (motors idle / off). Every refusal and failsafe is
-queued as a status text for the MAVLink shell to send.
+:class:`AttitudeSetpoint`, or nothing (motors idle / off). As in PX4 the failsafe decisions
+(:mod:`fcu_sim.failsafe`) and the landed state (:mod:`fcu_sim.land_detector`) are their own
+modules; the commander applies them. Every refusal and failsafe is queued as a status text
+for the MAVLink shell to send.
 """
 
 from __future__ import annotations
@@ -15,8 +17,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fcu_sim import checks, failsafe
+from fcu_sim.control.auto_trajectory import auto_step
 from fcu_sim.control.position import TrajectorySetpoint
+from fcu_sim.failsafe import Action
 from fcu_sim.geofence import Geofence
+from fcu_sim.land_detector import LandDetector
 from fcu_sim.physics.rotation import euler_to_quat
 from learnfly.px4 import LandedState, NavState, ParamStore
 
@@ -46,9 +52,6 @@ class Estimate:
 class Commander:
     """PX4-like commander. ``t`` is sim time in seconds, passed into every call."""
 
-    OFFBOARD_ALIVE_S = 0.5  # the stream must have a set-point this recent to enter OFFBOARD
-    Z_BRAKE_ACC = 0.7  # m/s²: vertical braking of the auto set-point (smooth take-off)
-
     def __init__(self, params: ParamStore, outer_hz: float = 100.0,
                  home: np.ndarray | None = None, geofence: Geofence | None = None):
         self.params = params
@@ -57,27 +60,29 @@ class Commander:
         self.armed = False
         self.user_mode = NavState.AUTO_LOITER
         self.nav_state = NavState.AUTO_LOITER
-        self.landed_state = LandedState.ON_GROUND
+        self.land_detector = LandDetector(params)
         self.home = np.zeros(3) if home is None else np.array(home, dtype=float)
         self.failsafe = False
         self.messages: deque[tuple[int, str]] = deque(maxlen=64)  # (MAV_SEVERITY, text)
         self.offboard_sp: TrajectorySetpoint | AttitudeSetpoint | None = None
         self.offboard_sp_time = -math.inf
-        self._hold_sp: TrajectorySetpoint | None = None
         self._target: np.ndarray | None = None
         self._target_yaw = math.nan
         self._auto_sp_pos: np.ndarray | None = None
-        self._t = 0.0
         self._armed_time = -math.inf
-        self._landed_since = -math.inf
-        self._low_thrust_since = -math.inf
-        self._vz_window = (-math.inf, 0.0)
-        self._vz_was_steady = False
         self._failsafe_hold_until = math.inf
-        self._took_off = False
         self._last_thrust = 0.0
         self._est: Estimate | None = None
         self.geofence_breached = False
+
+    @property
+    def landed_state(self) -> LandedState:
+        """MAV_LANDED_STATE, as the land detector sees it."""
+        return self.land_detector.state
+
+    @landed_state.setter
+    def landed_state(self, state: LandedState) -> None:
+        self.land_detector.state = state
 
     # ---- messages -------------------------------------------------------------------
     def say(self, text: str, severity: int = 4) -> None:
@@ -86,17 +91,17 @@ class Commander:
 
     # ---- commands -------------------------------------------------------------------
     def arm(self, t: float, force: bool = False) -> tuple[bool, str]:
+        """Arm (``force`` skips the pre-arm checks); returns (accepted, reason)."""
         if self.armed:
             return True, "already armed"
         if not force:
-            reason = self._prearm_failure(t)
+            reason = self.prearm_failure(t)
             if reason:
                 self.say(f"Arming denied: {reason}", 3)
                 return False, reason
         self.armed = True
         self._armed_time = t
-        self._took_off = False
-        self.landed_state = LandedState.ON_GROUND
+        self.land_detector.on_arm()
         self.failsafe = False
         est = self._est
         if est is not None and est.position_valid:
@@ -107,6 +112,7 @@ class Commander:
         return True, "armed"
 
     def disarm(self, t: float, force: bool = False, reason: str = "") -> tuple[bool, str]:
+        """Disarm (only landed unless ``force``); returns (accepted, reason)."""
         if not self.armed:
             return True, "already disarmed"
         if not force and self.landed_state != LandedState.ON_GROUND:
@@ -114,7 +120,7 @@ class Commander:
             return False, "not landed"
         self.armed = False
         self.failsafe = False
-        self.landed_state = LandedState.ON_GROUND
+        self.land_detector.on_disarm()
         self.nav_state = self.user_mode = (
             NavState.AUTO_LOITER if self.user_mode in _AUTO_TRANSIENT else self.user_mode
         )
@@ -162,6 +168,7 @@ class Commander:
         return self.set_mode(NavState.AUTO_TAKEOFF, t)
 
     def land(self, t: float) -> tuple[bool, str]:
+        """NAV_LAND: descend at ``MPC_LAND_SPEED`` where the vehicle is; always accepted."""
         self.user_mode = NavState.AUTO_LAND
         self._enter(NavState.AUTO_LAND, t)
         return True, "accepted"
@@ -182,14 +189,8 @@ class Commander:
 
     def offboard_setpoint(self, t: float, sp: TrajectorySetpoint | AttitudeSetpoint) -> bool:
         """Store an offboard set-point (a keep-alive in any mode). Invalid ones are refused."""
-        if isinstance(sp, TrajectorySetpoint):
-            if not sp.is_valid() or not _finite_or_nan(sp):
-                return False
-        else:
-            q_ok = np.all(np.isfinite(sp.q_d)) and abs(np.linalg.norm(sp.q_d) - 1) < 1e-2
-            rates_ok = np.all(np.isfinite(sp.body_rates[:2]))
-            if not (q_ok or rates_ok) or not math.isfinite(sp.thrust) or not 0 <= sp.thrust <= 1:
-                return False
+        if not checks.setpoint_acceptable(sp):
+            return False
         self.offboard_sp = sp
         self.offboard_sp_time = t
         return True
@@ -199,7 +200,6 @@ class Commander:
                ) -> TrajectorySetpoint | AttitudeSetpoint | None:
         """Advance the state machine; return the set-point for the controllers, or None
         for "no thrust" (disarmed, or armed on the ground waiting for a take-off)."""
-        self._t = t
         self._est = est
         self._last_thrust = thrust_sp
         if not self.armed:
@@ -211,8 +211,12 @@ class Commander:
             return None
         self._failsafes(t, est)
         sp = self._setpoint(t, est)
-        self._land_detector(t, est, sp)
-        if self.landed_state == LandedState.ON_GROUND and not self._wants_takeoff(est, sp):
+        wants_takeoff = self._wants_takeoff(est, sp)
+        if self.land_detector.update(t, est.position, est.velocity, est.velocity_valid,
+                                     float(self.home[2]), self.nav_state, self._last_thrust,
+                                     wants_takeoff):
+            self.say("Landing detected", 6)
+        if self.landed_state == LandedState.ON_GROUND and not wants_takeoff:
             return None
         return sp
 
@@ -222,33 +226,11 @@ class Commander:
 
     def prearm_failure(self, t: float) -> str:
         """Why arming would be refused now ("" if it would not)."""
-        return self._prearm_failure(t)
-
-    def _prearm_failure(self, t: float) -> str:
-        est = self._est
-        if est is None or not est.attitude_valid:
-            return "attitude estimate not valid"
-        needs_pos = self.user_mode in (NavState.POSCTL, NavState.AUTO_LOITER,
-                                       NavState.AUTO_TAKEOFF, NavState.OFFBOARD)
-        if needs_pos and not est.position_valid:
-            return "no valid local position (check external vision or GPS)"
-        if self.user_mode == NavState.OFFBOARD:
-            reason = self._offboard_refusal(t)
-            if reason:
-                return reason
-        if self.geofence_breached:
-            return "vehicle outside the geofence"
-        return ""
+        return checks.prearm_failure(t, self.user_mode, self._est, self.offboard_sp,
+                                     self.offboard_sp_time, self.geofence_breached)
 
     def _offboard_refusal(self, t: float) -> str:
-        if t - self.offboard_sp_time > self.OFFBOARD_ALIVE_S or self.offboard_sp is None:
-            return "no offboard set-point stream"
-        est = self._est
-        if isinstance(self.offboard_sp, TrajectorySetpoint):
-            if est is None or not (est.position_valid or np.all(np.isnan(
-                    self.offboard_sp.position))):
-                return "no local position for position set-points"
-        return ""
+        return checks.offboard_refusal(t, self.offboard_sp, self.offboard_sp_time, self._est)
 
     def _enter(self, mode: NavState, t: float) -> None:
         self.nav_state = mode
@@ -305,24 +287,12 @@ class Commander:
         return TrajectorySetpoint.hold(self._target, self._target_yaw)
 
     def _auto_track(self, t: float) -> TrajectorySetpoint:
-        """Move the position set-point towards the target with a trapezoidal speed profile
-        (cruise / take-off speed, braking at ``MPC_ACC_HOR``), as PX4's auto modes do."""
-        dt = 1.0 / self.outer_hz
+        """The auto modes' moving set-point (:func:`fcu_sim.control.auto_trajectory.auto_step`)."""
         if self._auto_sp_pos is None:
             self._auto_sp_pos = self._target.copy()
-        delta = self._target - self._auto_sp_pos
-        acc = self.params["MPC_ACC_HOR"]
-        step = np.zeros(3)
-        dxy = float(np.linalg.norm(delta[:2]))
-        if dxy > 1e-9:
-            speed = min(self.params["MPC_XY_CRUISE"], math.sqrt(2.0 * acc * dxy))
-            step[:2] = delta[:2] / dxy * min(dxy, speed * dt)
-        vz_max = self.params["MPC_TKO_SPEED"] if delta[2] < 0 else self.params["MPC_Z_VEL_MAX_DN"]
-        vz = min(vz_max, math.sqrt(2.0 * self.Z_BRAKE_ACC * abs(delta[2])))
-        step[2] = math.copysign(min(abs(delta[2]), vz * dt), delta[2])
-        self._auto_sp_pos = self._auto_sp_pos + step
-        sp = TrajectorySetpoint.hold(self._auto_sp_pos, self._target_yaw)
-        sp.velocity = step / dt
+        sp = auto_step(self._auto_sp_pos, self._target, self._target_yaw, self.params,
+                       1.0 / self.outer_hz)
+        self._auto_sp_pos = sp.position.copy()
         return sp
 
     def _wants_takeoff(self, est: Estimate, sp) -> bool:
@@ -340,64 +310,13 @@ class Commander:
             return bool(self._target[2] < est.position[2] - 0.2)
         return False
 
-    def _land_detector(self, t: float, est: Estimate, sp) -> None:
-        hover = self.params["MPC_THR_HOVER"]
-        thr_min = self.params["MPC_THR_MIN"]
-        height = self.home[2] - est.position[2]
-        if self.landed_state == LandedState.ON_GROUND:
-            if self._wants_takeoff(est, sp):
-                self.landed_state = LandedState.TAKEOFF
-                self._landed_since = -math.inf
-            return
-        if self.landed_state == LandedState.TAKEOFF and height > 0.3:
-            self.landed_state = LandedState.IN_AIR
-            self._took_off = True
-        low_thrust = self._last_thrust < thr_min + 0.3 * (hover - thr_min)
-        still = abs(est.velocity[2]) < 0.25 and np.linalg.norm(est.velocity[:2]) < 0.5
-        if self.nav_state == NavState.DESCEND and not est.velocity_valid:
-            still = self._vz_steady(t, float(est.velocity[2]))
-        descending_mode = self.nav_state in (NavState.AUTO_LAND, NavState.DESCEND)
-        # ground contact: low thrust, or no vertical motion although a descent is commanded
-        if (low_thrust or descending_mode) and still:
-            if self._low_thrust_since == -math.inf:
-                self._low_thrust_since = t
-            if t - self._low_thrust_since > 1.0:
-                self.landed_state = LandedState.ON_GROUND
-                self._landed_since = t
-                self._low_thrust_since = -math.inf
-                self.say("Landing detected", 6)
-        else:
-            self._low_thrust_since = -math.inf
-
-    DESCEND_STEADY_DVZ = 0.03  # m/s: vz change over DESCEND_WINDOW below this = on the ground
-    DESCEND_WINDOW = 1.5  # s
-
-    def _vz_steady(self, t: float, vz: float) -> bool:
-        """Ground contact in an open-loop descent without a valid velocity: the
-        dead-reckoned vertical velocity is biased after the impact, but it stops changing.
-        In the air at 0.9 × hover thrust the vehicle keeps accelerating downwards (antx from
-        4 m: still 0.08 m/s² at touchdown, 0.12 m/s over the window), on the ground the
-        dead-reckoned vz drifts by ~0.01 m/s per s; so a change below
-        ``DESCEND_STEADY_DVZ`` over ``DESCEND_WINDOW`` means ground contact. (From much
-        higher, near the terminal speed, this would need a longer window.)"""
-        t0, vz0 = self._vz_window
-        if t - t0 > 2 * self.DESCEND_WINDOW:  # first call of this descent: open a window
-            self._vz_window = (t, vz)
-            self._vz_was_steady = False
-            return False
-        if t - t0 < self.DESCEND_WINDOW:
-            return self._vz_was_steady
-        self._vz_was_steady = abs(vz - vz0) < self.DESCEND_STEADY_DVZ
-        self._vz_window = (t, vz)
-        return self._vz_was_steady
-
     def _auto_disarm(self, t: float) -> None:
         p = self.params
         if self.landed_state != LandedState.ON_GROUND:
             return
-        if self._took_off:
+        if self.land_detector.took_off:
             delay = p["COM_DISARM_LAND"]
-            if delay >= 0 and t - self._landed_since > delay:
+            if delay >= 0 and t - self.land_detector.landed_since > delay:
                 self.disarm(t, force=True, reason="auto disarm after landing")
         else:
             delay = p["COM_DISARM_PRFLT"]
@@ -406,76 +325,38 @@ class Commander:
                 self.disarm(t, force=True, reason="auto disarm, no take-off")
 
     def _failsafes(self, t: float, est: Estimate) -> None:
-        flying = self.landed_state != LandedState.ON_GROUND
-        # position loss in any position mode: open-loop descent
-        needs_pos = self.nav_state in (NavState.AUTO_LOITER, NavState.POSCTL, NavState.AUTO_RTL,
-                                       NavState.AUTO_TAKEOFF, NavState.AUTO_LAND) or (
-            self.nav_state == NavState.OFFBOARD and isinstance(self.offboard_sp,
-                                                               TrajectorySetpoint))
-        if flying and needs_pos and not est.position_valid:
-            self.failsafe = True
-            self.say("Failsafe: no local position, descending", 2)
+        """Ask :func:`fcu_sim.failsafe.evaluate` and apply its decision."""
+        d = failsafe.evaluate(failsafe.Situation(
+            t=t, nav_state=self.nav_state,
+            flying=self.landed_state != LandedState.ON_GROUND,
+            position_valid=est.position_valid,
+            offboard_position_setpoints=isinstance(self.offboard_sp, TrajectorySetpoint),
+            offboard_sp_time=self.offboard_sp_time, active=self.failsafe,
+            hold_until=self._failsafe_hold_until,
+            geofence_contains=None if self.geofence is None else
+            self.geofence.contains(est.position),
+            geofence_breached=self.geofence_breached), self.params)
+        for severity, text in d.messages:
+            self.say(text, severity)
+        if d.geofence_breached is not None:
+            self.geofence_breached = d.geofence_breached
+        if d.action is Action.NONE:
+            return
+        self.failsafe = True
+        if d.hold_until is not None:
+            self._failsafe_hold_until = d.hold_until
+        if d.action is Action.DESCEND:
             self._enter(NavState.DESCEND, t)
             self.landed_state = LandedState.LANDING
-            return
-        if self.geofence is not None and self._geofence(t, est, flying):
-            return
-        # offboard loss: COM_OF_LOSS_T then COM_OBL_RC_ACT
-        if self.nav_state == NavState.OFFBOARD and \
-                t - self.offboard_sp_time > self.params["COM_OF_LOSS_T"]:
-            self.failsafe = True
-            action = int(self.params["COM_OBL_RC_ACT"])
-            self.say("Failsafe: offboard set-points lost", 2)
-            if action in (4,):
-                self._enter(NavState.AUTO_LAND, t)
-            elif action == 3:
-                self._enter(NavState.AUTO_RTL, t)
-            elif action in (6, 7):
-                self.disarm(t, force=True, reason="offboard loss")
-            else:  # position / altitude / manual / hold without RC: hold, then land
-                self._enter(NavState.AUTO_LOITER, t)
-                self._failsafe_hold_until = t + self.params["COM_FAIL_ACT_T"]
-            return
-        if self.failsafe and self.nav_state == NavState.AUTO_LOITER and \
-                t >= self._failsafe_hold_until:
-            self._failsafe_hold_until = math.inf
-            self.say("Failsafe: landing", 2)
-            self._enter(NavState.AUTO_LAND, t)
-
-
-    def _geofence(self, t: float, est: Estimate, flying: bool) -> bool:
-        """Breach of the arena box (estimated position, as PX4): ``GF_ACTION``. Returns True
-        when it acted this tick."""
-        inside = self.geofence.contains(est.position) or not est.position_valid
-        breached, self.geofence_breached = self.geofence_breached, not inside
-        if inside or breached or not flying:
-            return False
-        action = int(self.params["GF_ACTION"])
-        if action == 0:
-            return False
-        self.say("Geofence breached", 2 if action > 1 else 4)
-        if action == 1:
-            return False
-        self.failsafe = True
-        if action == 3:
-            self._enter(NavState.AUTO_RTL, t)
-        elif action == 4:
-            self.disarm(t, force=True, reason="geofence termination")
-        elif action == 5:
-            self.say("Failsafe: geofence, landing", 2)
-            self._enter(NavState.AUTO_LAND, t)
-        else:  # 2 hold; with no RC to take over, land after COM_FAIL_ACT_T
-            self.say("Failsafe: geofence, holding then landing", 2)
+        elif d.action is Action.HOLD_THEN_LAND:
             self._enter(NavState.AUTO_LOITER, t)
-            self._failsafe_hold_until = t + self.params["COM_FAIL_ACT_T"]
-        return True
+        elif d.action is Action.LAND:
+            self._enter(NavState.AUTO_LAND, t)
+        elif d.action is Action.RTL:
+            self._enter(NavState.AUTO_RTL, t)
+        else:  # TERMINATE
+            self.disarm(t, force=True, reason=d.reason)
 
 
 _AUTO_TRANSIENT = (NavState.AUTO_LAND, NavState.AUTO_TAKEOFF, NavState.AUTO_RTL,
                    NavState.DESCEND)
-
-
-def _finite_or_nan(sp: TrajectorySetpoint) -> bool:
-    """No infinities and yaw either finite or NaN (NaN is "not set")."""
-    arrays = (sp.position, sp.velocity, sp.acceleration)
-    return all(not np.any(np.isinf(a)) for a in arrays) and not math.isinf(sp.yaw)
