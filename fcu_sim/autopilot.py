@@ -22,7 +22,6 @@ from fcu_sim.control.filters import LowPass1p
 from fcu_sim.control.position import PositionControl, TrajectorySetpoint
 from fcu_sim.control.rate import RateControl
 from fcu_sim.estimator import Estimator
-from fcu_sim.physics.rotation import quat_to_dcm
 from fcu_sim.physics.sensors import PositionSample
 from learnfly.px4 import NavState, ParamStore
 
@@ -46,12 +45,26 @@ class Autopilot:
         self.q_sp = np.array([1.0, 0.0, 0.0, 0.0])
         self.thrust_sp = 0.0
         self.rate_sp = np.zeros(3)
-        self.torque_sp = np.zeros(3)
         self.motors = np.zeros(4)
         self.active_setpoint: TrajectorySetpoint | AttitudeSetpoint | None = None
         self._body_rate_sp: np.ndarray | None = None
         self._yawspeed_ff = math.nan
         self._idle = True
+
+    @property
+    def controlling(self) -> bool:
+        """True while the controllers drive the motors (armed, with a set-point)."""
+        return self.commander.armed and not self._idle
+
+    @property
+    def body_rate_control(self) -> bool:
+        """True while offboard body rates drive the rate loop (no attitude set-point)."""
+        return self._body_rate_sp is not None
+
+    @property
+    def collective_thrust(self) -> float:
+        """The normalised collective thrust the allocator gets (the 2-DoF rig's is fixed)."""
+        return self.thrust_sp if self.fixed_thrust is None else self.fixed_thrust
 
     # ---- position loop --------------------------------------------------------------
     def estimate(self) -> Estimate:
@@ -124,9 +137,8 @@ class Autopilot:
         rc.saturation_positive = self.allocator.saturation_positive
         rc.saturation_negative = self.allocator.saturation_negative
         torque = rc.update(rate, rate_sp, dt, landed)
-        self.torque_sp = torque
-        thrust = self.thrust_sp if self.fixed_thrust is None else self.fixed_thrust
-        self.motors = self.allocator.motor_outputs(self.allocator.allocate(torque, thrust))
+        self.motors = self.allocator.motor_outputs(self.allocator.allocate(
+            torque, self.collective_thrust))
         return self.motors
 
     # ---- sensors --------------------------------------------------------------------
@@ -137,6 +149,3 @@ class Autopilot:
         """Magnetometer-like heading (used when vision yaw is not fused)."""
         if not int(self.params["EKF2_EV_CTRL"]) & 8:
             self.estimator.fuse_yaw(yaw)
-
-    def tilt(self) -> float:
-        return math.acos(min(1.0, max(-1.0, quat_to_dcm(self.estimator.q)[2, 2])))

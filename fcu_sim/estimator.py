@@ -161,9 +161,6 @@ class Estimator:
     def yaw(self) -> float:
         return quat_to_euler(self.q)[2]
 
-    def reset_heading(self, yaw: float) -> None:
-        self.fuse_yaw(yaw)
-
 
 @njit(cache=True)
 def complementary_step(q, gyro_bias, gyro, accel, acc_ned, dt, k_tilt, k_bias):

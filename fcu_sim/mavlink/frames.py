@@ -17,7 +17,6 @@ STX_V2 = 0xFD
 STX_V1 = 0xFE
 IFLAG_SIGNED = 0x01
 SIGNATURE_LEN = 13
-MAX_DATAGRAM = 65535
 
 
 def frame_length(buf: bytes, i: int) -> int:

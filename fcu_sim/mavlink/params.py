@@ -9,8 +9,6 @@ import struct
 
 from learnfly.px4 import DECLARATIONS, PARAM_TYPE_INT32, PARAM_TYPE_REAL32
 
-ID_LEN = 16
-
 
 def encode_value(name: str, value: float) -> tuple[float, int]:
     """(param_value field, param_type) for a stored value."""

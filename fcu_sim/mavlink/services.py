@@ -1,0 +1,169 @@
+"""The endpoint's MAVLink services that do not fly the vehicle: PING and TIMESYNC, the
+parameter protocol, the mission protocol (there is no mission), MAVLink FTP (not emulated:
+NAK) and SETUP_SIGNING (ignored). Handlers of :class:`fcu_sim.mavlink.endpoint.Endpoint`:
+``handler(ep, msg, link, t, wall) -> Out``, PX4's rules (``docs/fcu_sim.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from pymavlink.dialects.v20 import common as mav
+
+from fcu_sim.mavlink import params as pcodec
+from learnfly.px4 import ParamError
+
+PARAM_LIST_PERIOD = 0.5  # s: a flood of PARAM_REQUEST_LIST gets one answer per period
+
+if TYPE_CHECKING:
+    from fcu_sim.mavlink.endpoint import Endpoint, Out
+
+
+# -- basic
+def on_ping(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """PING request (target 0) -> PING with target = the sender."""
+    if msg.target_system != 0:
+        return []  # a reply to someone's ping, not a request
+    return [(link, mav.MAVLink_ping_message(msg.time_usec, msg.seq, msg.get_srcSystem(),
+                                            msg.get_srcComponent()))]
+
+
+def on_timesync(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """TIMESYNC request (tc1 = 0) -> tc1 = sim time in ns."""
+    if msg.tc1 != 0:
+        return []
+    return [(link, mav.MAVLink_timesync_message(int(t * 1e9), msg.ts1))]
+
+
+# -- parameters
+def _param_value(ep: Endpoint, name: str):
+    store = ep.sim.params
+    value, ptype = pcodec.encode_value(name, store[name])
+    return mav.MAVLink_param_value_message(name.encode(), value, ptype, len(store.names),
+                                           store.names.index(name))
+
+
+def on_param_request_list(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """Every parameter in declaration order (one answer per 0.5 s)."""
+    if not ep.for_us(msg):
+        return []
+    if t - ep.last_param_list.get(link, -math.inf) < PARAM_LIST_PERIOD:
+        ep.counters["param_list_flood"] += 1
+        return []
+    ep.last_param_list[link] = t
+    return [(link, _param_value(ep, n)) for n in ep.sim.params.names]
+
+
+def on_param_request_read(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """One parameter by index (>= 0) or by name."""
+    if not ep.for_us(msg):
+        return []
+    names = ep.sim.params.names
+    if msg.param_index >= 0:
+        if msg.param_index >= len(names):
+            return []
+        return [(link, _param_value(ep, names[msg.param_index]))]
+    name = pcodec.param_id(msg.param_id)
+    if name not in ep.sim.params:
+        ep.sim.commander.say(f"Parameter {name!r} not found", 4)
+        return []
+    return [(link, _param_value(ep, name))]
+
+
+def on_param_set(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """Range-checked store, echoed on every link (unchanged when refused)."""
+    if not ep.for_us(msg):
+        return []
+    name = pcodec.param_id(msg.param_id)
+    if name not in ep.sim.params:
+        ep.sim.commander.say(f"Parameter {name!r} not found", 4)
+        return []
+    value = pcodec.decode_value(name, msg.param_value, msg.param_type)
+    try:
+        ep.sim.params.set(name, value)
+        ep.counters["param_set"] += 1
+        ep.events.append(f"parameter {name} = {value:g}")
+    except ParamError as exc:
+        ep.counters["param_refused"] += 1
+        ep.sim.commander.say(str(exc).replace("PARAM_SET: ", "Param refused: "), 3)
+    return [(None, _param_value(ep, name))]  # echo on every link, as PX4
+
+
+# -- missions: there is none
+def on_mission_request_list(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """MISSION_COUNT 0: there is no mission, fence or rally."""
+    if not ep.for_us(msg):
+        return []
+    return [(link, mav.MAVLink_mission_count_message(
+        msg.get_srcSystem(), msg.get_srcComponent(), 0, msg.mission_type))]
+
+
+def on_mission_count(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """An empty upload is ACCEPTED, any other UNSUPPORTED."""
+    if not ep.for_us(msg):
+        return []
+    result = mav.MAV_MISSION_ACCEPTED if msg.count == 0 else mav.MAV_MISSION_UNSUPPORTED
+    return [(link, mav.MAVLink_mission_ack_message(
+        msg.get_srcSystem(), msg.get_srcComponent(), result, msg.mission_type))]
+
+
+def on_mission_clear_all(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """Always ACCEPTED (there is nothing to clear)."""
+    if not ep.for_us(msg):
+        return []
+    return [(link, mav.MAVLink_mission_ack_message(
+        msg.get_srcSystem(), msg.get_srcComponent(), mav.MAV_MISSION_ACCEPTED,
+        msg.mission_type))]
+
+
+def on_mission_request(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """MISSION_ACK INVALID_SEQUENCE: there is no item to send."""
+    if not ep.for_us(msg):
+        return []
+    return [(link, mav.MAVLink_mission_ack_message(
+        msg.get_srcSystem(), msg.get_srcComponent(), mav.MAV_MISSION_INVALID_SEQUENCE,
+        msg.mission_type))]
+
+
+def on_file_transfer_protocol(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """MAVLink FTP is not emulated: NAK every request with FileNotFound (10), so that
+    clients that try it first (MAVProxy's parameter download) fall back at once."""
+    if msg.target_system not in (0, ep.cfg.sysid):
+        return []
+    req = bytes(msg.payload)
+    if len(req) < 12 or req[3] == 129:
+        return []
+    seq = (int.from_bytes(req[0:2], "little") + 1) & 0xFFFF
+    nak = bytearray(251)
+    nak[0:2] = seq.to_bytes(2, "little")
+    nak[2] = req[2]  # session
+    nak[3] = 129  # NAK
+    nak[4] = 1  # size
+    nak[5] = req[3]  # the request's opcode
+    nak[12] = 10  # MAV_FTP_ERR_FILENOTFOUND
+    return [(link, mav.MAVLink_file_transfer_protocol_message(
+        0, msg.get_srcSystem(), msg.get_srcComponent(), list(nak)))]
+
+
+def on_setup_signing(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """Ignored: keys never travel over the link."""
+    # never accept, forward or log a key sent over the air: keys come from --signing-key
+    ep.counters["setup_signing_ignored"] += 1
+    return []
+
+
+HANDLERS = {
+    "PING": on_ping,
+    "TIMESYNC": on_timesync,
+    "PARAM_REQUEST_LIST": on_param_request_list,
+    "PARAM_REQUEST_READ": on_param_request_read,
+    "PARAM_SET": on_param_set,
+    "MISSION_REQUEST_LIST": on_mission_request_list,
+    "MISSION_COUNT": on_mission_count,
+    "MISSION_CLEAR_ALL": on_mission_clear_all,
+    "MISSION_REQUEST_INT": on_mission_request,
+    "MISSION_REQUEST": on_mission_request,
+    "FILE_TRANSFER_PROTOCOL": on_file_transfer_protocol,
+    "SETUP_SIGNING": on_setup_signing,
+}

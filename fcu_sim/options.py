@@ -1,0 +1,168 @@
+"""The options of ``fcu-sim``: the argument parser, the checks of each value (a broken rule
+is an argparse error, exit 2, that names the option, the value and the rule) and the values
+derived from them (system id, vehicle name, set-point delay). See ``docs/fcu_sim.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from fcu_sim.geofence import Geofence
+from fcu_sim.mavlink.geodetic import GeodeticOrigin
+
+MAX_TELEMETRY_HZ = 250.0  # the I/O rate: the telemetry is never faster than the links
+
+
+def _positive(text: str) -> float:
+    v = float(text)
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return v
+
+
+def _telemetry_rate(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not 0.0 <= v <= MAX_TELEMETRY_HZ:
+        raise argparse.ArgumentTypeError(f"{text!r} must be 0 (off) or a rate in "
+                                         f"(0, {MAX_TELEMETRY_HZ:g}] Hz")
+    return v
+
+
+def _origin(text: str) -> GeodeticOrigin:
+    try:
+        lat, lon, alt = (float(x) for x in text.split(","))
+        return GeodeticOrigin(lat, lon, alt)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"origin {text!r}: expected LAT,LON,ALT in degrees "
+                                         f"and metres AMSL ({exc})") from exc
+
+
+def _arena(text: str) -> Geofence:
+    try:
+        return Geofence.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+
+
+def _param(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    try:
+        if not sep:
+            raise ValueError
+        return name.strip(), float(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--param {text!r}: expected NAME=VALUE, e.g. "
+                                         "COM_OBL_RC_ACT=4") from exc
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="fcu-sim",
+        description="PX4-compatible MAVLink autopilot and world simulator (SITL). Instance N "
+                    "uses the ports of PX4 SITL instance N and MAVLink system id 1+N.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        epilog="Example: fcu-sim --vehicle antx --instance 0 --speed 2; then fly it with "
+               "MAVSDK on udpin://0.0.0.0:14540 or MAVProxy --master=udpin:127.0.0.1:14550.")
+    g = p.add_argument_group("simulation")
+    g.add_argument("--vehicle", default="antx", help="vehicle config in fcu_sim/vehicles")
+    g.add_argument("--profile", default=None, help="profile of the vehicle config")
+    g.add_argument("--instance", type=int, default=0, help="instance number i (0-99): ports "
+                   "and system id")
+    g.add_argument("--speed", type=_positive, default=1.0, help="sim time / wall time")
+    g.add_argument("--seed", type=int, default=0, help="seed of every noise source")
+    g.add_argument("--no-noise", action="store_true", help="noise-free sensors")
+    g.add_argument("--duration", type=_positive, default=None,
+                   help="exit after this many seconds of sim time (default: run until "
+                        "SIGINT/SIGTERM)")
+    g.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
+                   help="set a PX4 parameter at start (repeatable)")
+    g.add_argument("--setpoint-delay", default="0", metavar="S|vehicle",
+                   help="extra latency of offboard set-points before the commander sees them: "
+                        "seconds, or 'vehicle' for the vehicle file's setpoint_link.delay (the "
+                        "arena's transport chain the thesis' models include; gcs fly uses it)")
+    g.add_argument("--vision", choices=("auto", "internal", "mavlink"), default="auto",
+                   help="position source: the in-process camera model, external "
+                        "VISION_POSITION_ESTIMATE/ODOMETRY, or auto (in-process until the "
+                        "first external vision message)")
+    g.add_argument("--origin", type=_origin, default=GeodeticOrigin(),
+                   metavar="LAT,LON,ALT", help="geodetic origin of the arena (deg, deg, m AMSL)")
+    g.add_argument("--arena", type=_arena, default=Geofence.arena(), metavar="LxWxH",
+                   help="geofence box in metres (north x east x height), centred on the origin")
+    g.add_argument("--no-geofence", action="store_true", help="disable the geofence")
+    g.add_argument("--name", default=None, help="vehicle name in Zenoh keys (default: "
+                   "the vehicle, with _N appended for instance N > 0)")
+    m = p.add_argument_group("MAVLink (UDP on 127.0.0.1)")
+    m.add_argument("--sysid", type=int, default=None, help="MAVLink system id (default 1+i)")
+    m.add_argument("--api-port", type=int, default=None,
+                   help="API/offboard link destination port (default 14540+i; MAVSDK listens)")
+    m.add_argument("--api-bind-port", type=int, default=None, help="API link local port "
+                   "(default 14580+i)")
+    m.add_argument("--gcs-port", type=int, default=14550, help="GCS link destination port "
+                   "(QGroundControl / MAVProxy listen there)")
+    m.add_argument("--gcs-bind-port", type=int, default=None, help="GCS link local port "
+                   "(default 18570+i)")
+    m.add_argument("--no-gcs-link", action="store_true", help="open the API link only")
+    m.add_argument("--signing-key", default=None, metavar="FILE",
+                   help="require MAVLink 2 signing on the GCS link with the key in FILE (64 "
+                        "hex digits, or a passphrase whose SHA-256 is the key, as MAVProxy's "
+                        "'signing key'); the API link stays unsigned (MAVSDK has no signing)")
+    z = p.add_argument_group("Zenoh (world truth on learnfly/world/<name>/truth, FCU "
+                             "telemetry on learnfly/fcu/<name>/telemetry)")
+    z.add_argument("--zenoh-connect", action="append", default=None, metavar="ENDPOINT",
+                   help="endpoint to connect to (repeatable; default tcp/127.0.0.1:7447, "
+                        "where the GCS listens)")
+    z.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
+                   help="endpoint to listen on (repeatable)")
+    z.add_argument("--telemetry-hz", type=_telemetry_rate, default=50.0, metavar="HZ",
+                   help="rate of the FCU telemetry (estimate, attitude and thrust set-points) "
+                        "in Hz of sim time; 0 = off")
+    z.add_argument("--no-zenoh", action="store_true", help="do not publish the truth nor the "
+                   "telemetry")
+    p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
+    return p
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    """Parse and check the command line (exits 2 with a message on a broken rule)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not 0 <= args.instance <= 99:
+        parser.error(f"--instance {args.instance}: must be in 0-99")
+    if args.sysid is not None and not 1 <= args.sysid <= 255:
+        parser.error(f"--sysid {args.sysid}: must be in 1-255")
+    for opt in ("api_port", "api_bind_port", "gcs_port", "gcs_bind_port"):
+        v = getattr(args, opt)
+        if v is not None and not 1 <= v <= 65535:
+            parser.error(f"--{opt.replace('_', '-')} {v}: must be a UDP port in 1-65535")
+    return args
+
+
+def sysid(a: argparse.Namespace) -> int:
+    """MAVLink system id: ``--sysid``, else 1 + instance."""
+    return a.sysid if a.sysid is not None else 1 + a.instance
+
+
+def vehicle_name(a: argparse.Namespace) -> str:
+    """Name in the Zenoh keys: ``--name``, else the vehicle (``_N`` for instance N > 0)."""
+    return a.name or (a.vehicle if a.instance == 0 else f"{a.vehicle}_{a.instance}")
+
+
+def setpoint_delay(a: argparse.Namespace) -> float:
+    """--setpoint-delay: 'vehicle' = the vehicle file's setpoint_link.delay (the arena's
+    Wi-Fi/ROS/serial chain behind the identified models, eqs. 9.12-10.13), or seconds."""
+    if a.setpoint_delay == "vehicle":
+        from fcu_sim.vehicle import load_vehicle
+
+        return load_vehicle(a.vehicle, a.profile).setpoint_link.delay
+    try:
+        value = float(a.setpoint_delay)
+    except ValueError:
+        value = -1.0
+    if not 0.0 <= value <= 2.0:
+        raise ValueError(f"--setpoint-delay {a.setpoint_delay!r}: must be 'vehicle' or seconds "
+                         "in [0, 2]")
+    return value
