@@ -3,7 +3,7 @@
 The thesis' flight volume is 12 m × 6 m × 4 m (Appendix A): by default the box is centred
 on the origin horizontally and spans the 4 m above the floor (z from −4 m to the floor;
 below the floor is the ground, never a breach). PX4's ``GF_ACTION`` picks the reaction
-(:class:`fcu_sim.commander.Commander`): 2 hold (then land after ``COM_FAIL_ACT_T`` with no
+(:func:`fcu_sim.failsafe.evaluate`): 2 hold (then land after ``COM_FAIL_ACT_T`` with no
 RC, as the offboard-loss failsafe), 3 return, 4 terminate, 5 land, 1 warn only, 0 none.
 """
 

@@ -68,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Example: fcu-sim --vehicle antx --instance 0 --speed 2; then fly it with "
                "MAVSDK on udpin://0.0.0.0:14540 or MAVProxy --master=udpin:127.0.0.1:14550.")
     g = p.add_argument_group("simulation")
-    g.add_argument("--vehicle", default="antx", help="vehicle config in fcu_sim/vehicles")
+    g.add_argument("--vehicle", default="antx", help="vehicle description in learnfly/vehicles")
     g.add_argument("--profile", default=None, help="profile of the vehicle config")
     g.add_argument("--instance", type=int, default=0, help="instance number i (0-99): ports "
                    "and system id")
