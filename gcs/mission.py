@@ -67,8 +67,7 @@ class Learning:
     R: float
     Q: float
     accel_max: float | None  # m/s², bound on the set-point acceleration (eqs. 9.7-9.9)
-    model: str  # thesis | identified | file
-    model_file: str | None
+    model: str  # thesis | identified
 
 
 @dataclass(frozen=True)
@@ -164,7 +163,7 @@ def parse_learning(ls: Section, iterations: int | None = None, algorithm: str | 
     md.finish()
     ls.finish()
     return Learning(algorithm, iterations, t_ilc, W_e, W_du, W_u, P0, R, Q, accel_max,
-                    model, None)
+                    model)
 
 
 def load_mission(path: str | Path) -> Mission:

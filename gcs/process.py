@@ -25,6 +25,7 @@ from learnfly import commands as cmds
 from learnfly import keys
 from learnfly import messages as msg
 from learnfly.clock import SimClock
+from learnfly.px4 import NavState, nav_state_name
 from learnfly.records import RecordError, SetpointRecord
 from learnfly.transport import DEFAULT_ENDPOINT, open_session
 
@@ -49,6 +50,7 @@ class GcsNode:
         self.status: dict = {}
         self.status_time = -math.inf
         self.truth_count = 0
+        self.telemetry_count = 0
         self.heartbeat = True
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -64,6 +66,7 @@ class GcsNode:
             s.declare_subscriber(keys.mocap_key(self.body), self._on_mocap),
             s.declare_subscriber(keys.status_key(self.vehicle), self._on_status),
             s.declare_subscriber(keys.setpoint_key(self.vehicle), self._on_setpoint),
+            s.declare_subscriber(keys.telemetry_key(self.vehicle), self._on_telemetry),
         ]
         self._pub_cmd = s.declare_publisher(keys.command_key(self.vehicle))
         self._hb = threading.Thread(target=self._heartbeat_loop, name="gcs-heartbeat",
@@ -140,6 +143,17 @@ class GcsNode:
             with self._lock:
                 self.log.log_setpoint(self.vehicle, rec)
 
+    def _on_telemetry(self, sample) -> None:
+        """fcu-sim's telemetry digest (50 Hz JSON); absent publishers are fine."""
+        m = msg.receive(sample, msg.decode_json, "telemetry", log)
+        if m is None or not isinstance(m.get("t"), int | float):
+            return
+        self.telemetry_count += 1
+        if self.log is not None:
+            data = {k: v for k, v in m.items() if k != "t"}
+            with self._lock:
+                self.log.log_telemetry(self.vehicle, float(m["t"]), data)
+
     def _heartbeat_loop(self) -> None:
         while not self._stop.is_set():
             if self.heartbeat and self.clock.started:
@@ -191,23 +205,20 @@ class ZenohLink:
         return bool(self._status("in_air", False))
 
     def mode(self) -> str:
-        mode = self._status("fcu_mode", "UNKNOWN")
-        return {"HOLD": "AUTO_LOITER", "TAKEOFF": "AUTO_TAKEOFF", "LAND": "AUTO_LAND"}.get(
-            mode, mode)
+        """The FCU's :class:`learnfly.px4.NavState` name as the FCC reports it."""
+        mode = str(self._status("fcu_mode", "UNKNOWN"))
+        if mode in NavState.__members__:
+            return mode
+        # tolerant fallback while FCCs that report MAVSDK flight-mode names are about
+        # (issue 13): translate with the shared vocabulary; remove once every FCC reports
+        # NavState names
+        return nav_state_name(mode)
+
+    def controller(self) -> str:
+        return str(self._status("controller", "px4"))
 
     def landed(self) -> bool:
         return not self.flying()
 
     def armed(self) -> bool:
         return bool(self._status("armed", False))
-
-
-def run_dir_for(base: str | Path, mission: str) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    d = Path(base) / f"{mission}-{stamp}"
-    k = 1
-    while d.exists():
-        d = Path(base) / f"{mission}-{stamp}-{k}"
-        k += 1
-    d.mkdir(parents=True)
-    return d

@@ -20,10 +20,15 @@ import numpy as np
 
 from gcs.learning import LiftedModel, e_pos, lift_continuous
 from gcs.learning.factory import build_learner
+from gcs.links import InProcessLink
 from gcs.mission import Mission
 from learnfly import commands as cmds
-from learnfly.px4 import LandedState, NavState
+from learnfly.px4 import NavState
+from learnfly.records import IterationRecord
 from learnfly.vehicle import load_description
+
+__all__ = ["ArenaLink", "InProcessLink", "MissionAbortedError", "MissionRunner", "NavState",
+           "RunResult", "Trial", "iteration_record", "make_learner", "thesis_model"]
 
 
 class ArenaLink(Protocol):
@@ -56,10 +61,14 @@ class Trial:
 
 @dataclass
 class RunResult:
+    """The trials of one phase, the table after the last one, and the phase's tags."""
+
     mission: str
     algorithm: str
     model: LiftedModel
     trials: list[Trial] = field(default_factory=list)
+    U_next: np.ndarray | None = None
+    tags: dict = field(default_factory=dict)
 
     @property
     def e_pos(self) -> list[float]:
@@ -89,7 +98,9 @@ def make_learner(mission: Mission, model: LiftedModel):
 
 
 class MissionRunner:
-    """Flies a :class:`Mission` through an :class:`ArenaLink`."""
+    """Flies a :class:`Mission` through an :class:`ArenaLink`: the phases (take-off,
+    settle, identify, trial, learn, land) and the one trial loop, :meth:`learn_trials`,
+    that ``gcs fly`` and the transfer mission (:mod:`gcs.transfer_runner`) both fly."""
 
     LEAD = 0.5  # s between sending a table and its start
 
@@ -119,7 +130,25 @@ class MissionRunner:
             raise MissionAbortedError("the vehicle did not arm (see the FCU log: pre-arm "
                                       "checks)") from exc
         link.command(cmds.Takeoff(altitude=self.m.takeoff_altitude))
-        self._wait(lambda: link.flying() and link.mode() == "AUTO_LOITER", 30.0, "take-off")
+        self._wait(lambda: link.flying() and link.mode() == NavState.AUTO_LOITER.name, 30.0,
+                   "take-off")
+
+    def select_controller(self, name: str) -> None:
+        """Select the FCC's position controller; refuse rather than fly stock PX4 silently."""
+        try:
+            self.link.command(cmds.SelectController(name=name))
+        except Exception as exc:  # noqa: BLE001 - the FCC's refusal, whatever its type
+            raise MissionAbortedError(f"the FCC refused controller {name!r}: {exc}") from exc
+        if name == "px4":
+            return
+        got = getattr(self.link, "controller", None)
+        if got is not None:
+            try:
+                self._wait(lambda: got() == name, 2.0, f"controller {name}")
+            except MissionAbortedError as exc:
+                raise MissionAbortedError(f"the FCC does not support controller {name!r} "
+                                          f"(it flies {got()}): use controller: px4") from exc
+        self.say(f"[{self.link.now():7.2f} s] position controller: {name}")
 
     def settle_at(self, point: np.ndarray) -> None:
         """Go to ``point`` and wait until the in-plane error stays below the tolerance for
@@ -152,7 +181,8 @@ class MissionRunner:
         link.advance(t_out[-1] - link.now() + 0.1)
         t, p = link.frames_since(t_s - 0.1)
         if t.size < 2 or t[-1] < t_out[-1]:
-            raise MissionAbortedError(f"trial {j}: mocap frames missing (last at {t[-1]:.2f} s)")
+            last = f"{t[-1]:.2f} s" if t.size else "none"
+            raise MissionAbortedError(f"trial {j}: mocap frames missing (last at {last})")
         Y = np.column_stack([np.interp(t_out, t, p[:, a]) for a in (0, 1)])
         Y_d = self.m.trajectory.position(t_out - t_s)[:, :2]
         return Trial(j, t_s, U.copy(), Y, Y_d, e_pos(Y, Y_d))
@@ -200,49 +230,19 @@ class MissionRunner:
                                      f"(mode {self.link.mode()})")
             self.link.advance(0.1)
 
-    # ---- the run --------------------------------------------------------------------
-    def run(self, model: LiftedModel | None = None) -> RunResult:
-        m, lp = self.m, self.m.learning
-        N = int(round(m.trajectory.duration / lp.t_ilc)) + 1
-        self.take_off()
-        if m.controller != "px4":
-            self.say(f"[{self.link.now():7.2f} s] position controller: {m.controller}")
-        self.link.command(cmds.SelectController(name=m.controller))
-        if model is None and lp.model == "identified":
-            model, ident = self.identify(N)
-            if self.flightlog is not None:
-                self.flightlog.event(self.link.now(), f"identified model: {ident.report()}")
-        model = model or thesis_model(m, N)
-        learner = make_learner(m, model)
-        result = RunResult(m.name, lp.algorithm, model)
-        U = m.trajectory.position(model.input_times())[:, :2]  # U_0 = the reference
-        start = m.trajectory.start
-        for j in range(lp.iterations):
-            self.settle_at(start)
-            self.say(f"[{self.link.now():7.2f} s] trial j = {j}: flying {N} set-points at "
-                     f"{1 / lp.t_ilc:g} Hz ({lp.algorithm})")
-            if self.flightlog is not None:
-                self.flightlog.mark_iteration(self.link.now(), j, "start")
-            trial = self.fly_trial(j, U, model)
-            result.trials.append(trial)
-            e0 = result.trials[0].e_pos
-            self.say(f"[{self.link.now():7.2f} s] trial j = {j}: e_pos = {100 * trial.e_pos:.2f}"
-                     f" cm ({100 * trial.e_pos / e0:.1f} % of j = 0)")
-            if learner is not None and j + 1 < lp.iterations:
-                w0 = time.perf_counter()
-                step = learner.update(trial.U, trial.Y, trial.Y_d)
-                trial.update_seconds = time.perf_counter() - w0
-                U = np.asarray(step.U_next)
-                self._check_table(U)
-                self.say(f"          offline update ({lp.algorithm}) took "
-                         f"{1000 * trial.update_seconds:.1f} ms")
-            if self.flightlog is not None:
-                self.flightlog.mark_iteration(self.link.now(), j, "stop",
-                                              **learning_record(m, model, trial, U))
-            if self.on_trial:
-                self.on_trial(trial, result)
-        self.land()
-        return result
+    def land(self) -> None:
+        self.say(f"[{self.link.now():7.2f} s] landing")
+        self.link.command(cmds.Land())
+        self._wait(lambda: self.link.landed(), 30.0, "landing")
+        self._wait(lambda: not self.link.armed(), 10.0, "auto-disarm")
+        self.say(f"[{self.link.now():7.2f} s] landed and disarmed")
+
+    def between_trials(self) -> None:
+        """``between_iterations: land``: land, disarm, re-arm and take off again (the next
+        trial settles first); ``hover``: nothing (the vehicle holds at the trial's end)."""
+        if self.m.between == "land":
+            self.land()
+            self.take_off()
 
     def _check_table(self, U: np.ndarray) -> None:
         """Learnt set-points must stay inside the arena. (They may move faster than the
@@ -253,67 +253,80 @@ class MissionRunner:
                 raise MissionAbortedError(f"the learnt set-points leave the arena at "
                                           f"{np.round(q, 2).tolist()}: not flying them")
 
-    def land(self) -> None:
-        self.say(f"[{self.link.now():7.2f} s] landing")
-        self.link.command(cmds.Land())
-        self._wait(lambda: self.link.landed(), 30.0, "landing")
-        self._wait(lambda: not self.link.armed(), 10.0, "auto-disarm")
-        self.say(f"[{self.link.now():7.2f} s] landed and disarmed")
+    # ---- the trial loop ---------------------------------------------------------------
+    def learn_trials(self, U_first: np.ndarray, model: LiftedModel, n_trials: int, *,
+                     label: str = "trial", stop_below: float | None = None,
+                     final_update: bool = False, tags: dict | None = None) -> RunResult:
+        """Settle, fly U_j, learn U_{j+1} (thesis Algorithm 3; the source and target phases
+        of Algorithm 4): ``n_trials`` trials, or fewer once e_pos < ``stop_below``; the
+        update after the last trial only if ``final_update``. Every trial's
+        :class:`IterationRecord` (with ``tags``) goes to the log."""
+        m, lp = self.m, self.m.learning
+        learner = make_learner(m, model)
+        result = RunResult(m.name, lp.algorithm, model, tags=dict(tags or {}))
+        U = np.asarray(U_first, float)
+        self._check_table(U)
+        for j in range(n_trials):
+            if j > 0:
+                self.between_trials()
+            self.settle_at(m.trajectory.start)
+            self.say(f"[{self.link.now():7.2f} s] {label} j = {j}: flying {len(U)} "
+                     f"set-points at {1 / lp.t_ilc:g} Hz ({lp.algorithm})")
+            self._log(IterationRecord(self.link.now(), j, "start", tags=result.tags))
+            trial = self.fly_trial(j, U, model)
+            result.trials.append(trial)
+            e0 = result.trials[0].e_pos
+            self.say(f"[{self.link.now():7.2f} s] {label} j = {j}: e_pos = "
+                     f"{100 * trial.e_pos:.2f} cm ({100 * trial.e_pos / e0:.1f} % of j = 0)")
+            done = stop_below is not None and trial.e_pos < stop_below
+            last = j + 1 >= n_trials or done
+            if learner is not None and (not last or final_update):
+                w0 = time.perf_counter()
+                U = np.asarray(learner.update(trial.U, trial.Y, trial.Y_d).U_next)
+                trial.update_seconds = time.perf_counter() - w0
+                self._check_table(U)
+                self.say(f"          offline update ({lp.algorithm}) took "
+                         f"{1000 * trial.update_seconds:.1f} ms")
+            self._log(iteration_record(m, model, trial, U, self.link.now(), last,
+                                       result.tags))
+            if self.on_trial:
+                self.on_trial(trial, result)
+            if done:
+                self.say(f"          e_pos < {100 * stop_below:g} cm: learnt")
+                break
+        result.U_next = U
+        return result
+
+    def _log(self, rec: IterationRecord) -> None:
+        if self.flightlog is not None:
+            self.flightlog.log_iteration(rec)
+
+    # ---- the run --------------------------------------------------------------------
+    def run(self, model: LiftedModel | None = None) -> RunResult:
+        """``gcs fly``: take off, (identify,) the trials of the mission, land."""
+        m, lp = self.m, self.m.learning
+        N = int(round(m.trajectory.duration / lp.t_ilc)) + 1
+        self.take_off()
+        self.select_controller(m.controller)
+        if model is None and lp.model == "identified":
+            model, ident = self.identify(N)
+            if self.flightlog is not None:
+                self.flightlog.event(self.link.now(), f"identified model: {ident.report()}")
+        model = model or thesis_model(m, N)
+        U0 = m.trajectory.position(model.input_times())[:, :2]  # U_0 = the reference
+        result = self.learn_trials(U0, model, lp.iterations)
+        self.land()
+        return result
 
 
-def learning_record(m: Mission, model: LiftedModel, trial: Trial, U_next: np.ndarray) -> dict:
-    """Everything ``gcs learn`` needs to redo the update from the log (principle 5)."""
-    lp = m.learning
-    return {
-        "mission": m.name, "algorithm": lp.algorithm, "t_ilc": model.t_ilc,
-        "shift": model.shift, "delay_steps": model.delay_steps,
-        "markov": model.markov.tolist(),
-        "params": learning_params(m),
-        "t_start": trial.t_start, "U_j": trial.U.tolist(), "Y_j": trial.Y.tolist(),
-        "Y_d": trial.Y_d.tolist(), "e_pos": trial.e_pos,
-        "U_next": np.asarray(U_next).tolist(),
-        "update_seconds": None if math.isnan(trial.update_seconds) else trial.update_seconds,
-        "last": bool(trial.j + 1 >= lp.iterations),
-    }
-
-
-class InProcessLink:
-    """:class:`ArenaLink` over :class:`gcs.inprocess.InProcessArena`."""
-
-    def __init__(self, arena):
-        self.arena = arena
-
-    def now(self) -> float:
-        return self.arena.sim.t
-
-    def command(self, cmd: cmds.Command) -> None:
-        self.arena.command(cmd)
-
-    def advance(self, seconds: float) -> None:
-        if seconds > 0:
-            self.arena.run(seconds)
-
-    def frames_since(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
-        frames = self.arena.frames
-        k = len(frames)
-        while k > 0 and frames[k - 1].capture_time >= t0:
-            k -= 1
-        sel = frames[k:]
-        return (np.array([f.capture_time for f in sel]),
-                np.array([f.position for f in sel]).reshape(-1, 3))
-
-    def flying(self) -> bool:
-        return self.arena.sim.landed_state == LandedState.IN_AIR
-
-    def mode(self) -> str:
-        return self.arena.sim.nav_state.name
-
-    def landed(self) -> bool:
-        return self.arena.sim.landed_state == LandedState.ON_GROUND
-
-    def armed(self) -> bool:
-        return self.arena.sim.armed
-
-
-__all__ = ["ArenaLink", "InProcessLink", "MissionAbortedError", "MissionRunner", "NavState",
-           "RunResult", "Trial", "make_learner", "thesis_model"]
+def iteration_record(m: Mission, model: LiftedModel, trial: Trial, U_next: np.ndarray,
+                     t: float, last: bool, tags: dict | None = None) -> IterationRecord:
+    """The ``stop`` record of a trial: everything ``gcs learn`` needs to redo the update
+    from the log (principle 5)."""
+    return IterationRecord(
+        t, trial.j, "stop", mission=m.name, algorithm=m.learning.algorithm,
+        t_ilc=model.t_ilc, shift=model.shift, delay_steps=model.delay_steps,
+        markov=np.asarray(model.markov), params=learning_params(m), t_start=trial.t_start,
+        U_j=trial.U, Y_j=trial.Y, Y_d=trial.Y_d, e_pos=trial.e_pos,
+        U_next=np.asarray(U_next), update_seconds=trial.update_seconds, last=bool(last),
+        tags=dict(tags or {}))

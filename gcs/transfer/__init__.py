@@ -5,11 +5,12 @@
 * :mod:`.structure` -- fixed map structure eq. (10.10), Hurwitz by construction.
 * :mod:`.synthesis` -- robust min-max of eq. (10.7) on a frequency grid, verified with
   ``control.norm``; the frozen :class:`TransferMap`.
-* :mod:`.apply` -- u_2 = M u_1^L on a set-point table, and Algorithm 4 (S-ILC on the source,
-  transfer, S-ILC on the target).
+* :mod:`.apply` -- u_2 = M u_1^L on a set-point table (Algorithm 4's transfer step; the
+  mission itself is flown by :mod:`gcs.transfer_runner`), and :func:`learn`, the plant-level
+  trial loop of the Table 10.2 study.
 """
 
-from .apply import TransferResult, algorithm4, discretise_map, learn, transfer_setpoints
+from .apply import discretise_map, learn, transfer_setpoints
 from .plants import Plant, coefficient_family, responses, second_order, second_order_family
 from .structure import MapStructure, factor_params, poly_from_factors
 from .synthesis import SynthesisOptions, TransferMap, map_tf, synthesize_map, weighted_norm
@@ -20,8 +21,6 @@ __all__ = [
     "Plant",
     "SynthesisOptions",
     "TransferMap",
-    "TransferResult",
-    "algorithm4",
     "coefficient_family",
     "discretise_map",
     "factor_params",

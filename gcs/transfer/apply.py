@@ -1,4 +1,4 @@
-"""Transfer of a learnt set-point table, u_2 = M u_1^L, and Algorithm 4 (thesis §10.2.3).
+"""Transfer of a learnt set-point table, u_2 = M u_1^L (thesis §10.2.3, Algorithm 4).
 
 The table ``U = [u(0), ..., u(N-1)]`` is sampled at t_ILC (the lifted-model input times of
 :mod:`gcs.learning.lifted`).  :func:`transfer_setpoints` runs the continuous map M(s) from zero
@@ -33,8 +33,7 @@ from gcs.learning import error_norm
 
 from .synthesis import map_tf
 
-__all__ = ["Discretisation", "discretise_map", "transfer_setpoints", "learn", "algorithm4",
-           "LearningRun", "TransferResult"]
+__all__ = ["Discretisation", "discretise_map", "transfer_setpoints", "learn", "LearningRun"]
 
 Discretisation = Literal["foh", "zoh", "tustin"]
 
@@ -146,28 +145,3 @@ def learn(ilc, trial: Callable[[int, np.ndarray], np.ndarray], U_first: np.ndarr
             U_next = ilc.update(U, Y, Y_d).U_next
             U = U_next
     return LearningRun(tuple(Us), tuple(Ys), np.array(norms), U_next if final_update else None)
-
-
-@dataclass(frozen=True)
-class TransferResult:
-    """Algorithm 4: source phase, learnt u_1^L, transferred u_2 and the target phase."""
-
-    source: LearningRun
-    U1_L: np.ndarray
-    U2: np.ndarray
-    target: LearningRun
-
-
-def algorithm4(M, source_ilc, source_trial, target_ilc, target_trial, Y_d: np.ndarray,
-               U_first: np.ndarray, N_S: int, N_T: int, t_ilc: float,
-               method: Discretisation = "foh") -> TransferResult:
-    """H-infinity transfer learning, Algorithm 4 of the thesis.
-
-    Source: for j = 1..N_S apply U_j, measure Y_j, S-ILC -> U_{j+1}; u_1^L = U_{N_S+1}.
-    Transfer: u_2 = M u_1^L (:func:`transfer_setpoints`).  Target: apply U_{1,T} = u_2, then
-    for j = 2..N_T S-ILC -> U_{j,T}, apply, measure (N_T trials).
-    """
-    src = learn(source_ilc, source_trial, U_first, Y_d, N_S, final_update=True)
-    U2 = transfer_setpoints(M, src.U_next, t_ilc, method)
-    tgt = learn(target_ilc, target_trial, U2, Y_d, N_T, final_update=False)
-    return TransferResult(src, src.U_next, U2, tgt)

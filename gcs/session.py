@@ -1,0 +1,258 @@
+"""A GCS session: the set-up and tear-down around a mission (``gcs fly``, ``gcs transfer``,
+``gcs up``).
+
+:class:`Session` owns the run directory, the :class:`gcs.flightlog.FlightLog` (with the
+run's ``/provenance`` written once at the start: mission file, vehicle files, profiles, PX4
+parameter snapshots, project version and git revision), the link choice (in-process or
+Zenoh, :class:`gcs.links.LinkOptions`), spawning the other processes, teardown (always:
+also on errors and Ctrl-C) and the review at the end. :mod:`gcs.cli` only parses
+arguments and calls :func:`fly`, :func:`transfer` or :func:`up`.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterable
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from gcs.arena import Arena
+from gcs.links import LinkOptions, open_link
+from gcs.mission import Mission
+from learnfly.config import ConfigError
+from learnfly.vehicle import load_description
+
+
+def run_dir_for(base: str | Path, mission: str) -> Path:
+    """A fresh ``<base>/<mission>-<time>`` directory."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    d = Path(base) / f"{mission}-{stamp}"
+    k = 1
+    while d.exists():
+        d = Path(base) / f"{mission}-{stamp}-{k}"
+        k += 1
+    d.mkdir(parents=True)
+    return d
+
+
+def git_revision(where: Path = Path(__file__).parent) -> str | None:
+    """``git rev-parse HEAD`` in the package's directory; None when not a checkout."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True,
+                             text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else None
+
+
+def project_version() -> str | None:
+    try:
+        return importlib.metadata.version("learnfly")
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def _text(path: str | Path | None) -> str | None:
+    try:
+        return Path(path).read_text() if path else None
+    except OSError:
+        return None
+
+
+def provenance(mission_file: str | Path, vehicles: Iterable[tuple[str, str | None]],
+               **extra: Any) -> dict[str, Any]:
+    """What a run was made of: the mission file (path, text), per vehicle its file (path,
+    text), profile and PX4 parameter snapshot, the project version and git revision."""
+    veh: dict[str, Any] = {}
+    for name, profile in vehicles:
+        d = load_description(name, profile)
+        veh[name] = {"file": d.source, "text": _text(d.source), "profile": d.profile,
+                     "px4_params": d.param_store().snapshot()}
+    return {"mission_file": str(mission_file), "mission_text": _text(mission_file),
+            "vehicles": veh, "version": project_version(), "git_revision": git_revision(),
+            **extra}
+
+
+class Session:
+    """``with Session(...) as s:`` a run directory and an open log; closed on leaving,
+    whatever happened."""
+
+    def __init__(self, name: str, log_dir: str, out: str | Path | None, link: LinkOptions,
+                 run_info: dict[str, Any], progress: Callable[[str], None] = print):
+        self.name, self.log_dir, self.out = name, log_dir, out
+        self.link = link
+        self.run_info = run_info
+        self.progress = progress
+        self.run_dir: Path | None = None
+        self.flog = None
+
+    def __enter__(self) -> Session:
+        from gcs.flightlog import FlightLog
+
+        self.run_dir = Path(self.out) if self.out else run_dir_for(self.log_dir, self.name)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.flog = FlightLog(self.run_dir, run_info={**self.run_info,
+                                                      "mode": self.link.kind}).open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.flog is not None:
+            self.flog.close()
+
+    @property
+    def log_path(self) -> Path:
+        return self.run_dir / "run.mcap"
+
+    def record_provenance(self, mission_file: str | Path,
+                          vehicles: Iterable[tuple[str, str | None]], **extra: Any) -> None:
+        self.flog.log_provenance(0.0, provenance(mission_file, vehicles,
+                                                 link=self.link.kind, **extra))
+
+    @contextmanager
+    def arena(self, vehicle: str, profile: str | None, arena: Arena, seed: int, flog=None,
+              sub: str | None = None):
+        """An arena link for ``vehicle`` (torn down on leaving); process logs in the run
+        directory, or its ``sub`` folder."""
+        run_dir = self.run_dir / sub if sub else self.run_dir
+        with open_link(vehicle, profile, arena, seed, self.link,
+                       self.flog if flog is None else flog, run_dir, self.progress) as link:
+            yield link
+
+
+def _say(prog: str) -> Callable[[str], None]:
+    return lambda text: print(f"{prog}: {text}")
+
+
+def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
+        out: str | None = None) -> int:
+    """``gcs fly``: one learning mission; the exit code (0 done, 1 aborted, 2 refused,
+    130 interrupted)."""
+    from gcs.mission import load_mission
+    from gcs.review import review
+    from gcs.runner import MissionAbortedError, MissionRunner
+
+    try:
+        m = load_mission(mission_file)
+    except ConfigError as exc:
+        print(f"gcs fly: mission refused: {exc}", file=sys.stderr)
+        return 2
+    seed = m.seed if seed is None else seed
+    info = {"mission": m.name, "source": m.source, "seed": seed, "speed": link.speed}
+    with Session(m.name, m.log_dir, out, link, info, _say("gcs fly")) as s:
+        print(f"gcs fly: {m.name} ({m.learning.algorithm}, {m.learning.iterations} trials) on "
+              f"{m.vehicle}; run directory {s.run_dir}")
+        s.record_provenance(m.source, [(m.vehicle, m.profile)], seed=seed)
+        with s.arena(m.vehicle, m.profile, m.arena, seed) as arena_link:
+            runner = MissionRunner(m, arena_link, flightlog=s.flog)
+            try:
+                result = runner.run()
+            except KeyboardInterrupt:
+                print("gcs fly: interrupted: landing", file=sys.stderr)
+                _land_quietly(runner)
+                return 130
+            except MissionAbortedError as exc:
+                print(f"gcs fly: mission aborted: {exc}; landing", file=sys.stderr)
+                s.flog.event(arena_link.now(), f"aborted: {exc}", level="error")
+                _land_quietly(runner)
+                return 1
+        print(f"gcs fly: e_pos per trial [cm]: "
+              f"{', '.join(f'{100 * e:.2f}' for e in result.e_pos)}")
+    text, report = review(s.log_path)
+    print(text)
+    print(f"gcs fly: report {report}, log {s.log_path}")
+    return 0
+
+
+def _land_quietly(runner) -> None:
+    from gcs.runner import MissionAbortedError
+
+    try:
+        runner.land()
+    except (MissionAbortedError, KeyboardInterrupt):
+        pass
+
+
+def transfer(mission_file: str, link: LinkOptions, seed: int | None = None,
+             out: str | None = None) -> int:
+    """``gcs transfer``: the two-drone transfer mission (thesis §10.4), one arena per phase
+    (the source's seed, then ``seed + 1`` for every target case)."""
+    from gcs.runner import MissionAbortedError
+    from gcs.transfer_mission import load_transfer_mission
+    from gcs.transfer_review import review_transfer
+    from gcs.transfer_runner import TransferRunner
+
+    try:
+        tm = load_transfer_mission(mission_file)
+    except ConfigError as exc:
+        print(f"gcs transfer: mission refused: {exc}", file=sys.stderr)
+        return 2
+    seed = tm.seed if seed is None else seed
+    info = {"mission": tm.name, "source": tm.source_file, "seed": seed, "speed": link.speed}
+    with Session(tm.name, tm.log_dir, out, link, info, _say("gcs transfer")) as s:
+        print(f"gcs transfer: {tm.name}: {tm.source.vehicle} ({tm.source.controller}) -> "
+              f"{tm.target.vehicle} ({tm.target.controller}), {link.kind}; run directory "
+              f"{s.run_dir}")
+        s.record_provenance(tm.source_file, [(tm.source.vehicle, tm.source.profile),
+                                             (tm.target.vehicle, tm.target.profile)],
+                            seed=seed)
+
+        def open_arena(case: str, m: Mission, phase_seed: int, flog):
+            return s.arena(m.vehicle, m.profile, m.arena, phase_seed, flog, sub=case)
+
+        try:
+            run = TransferRunner(tm, open_arena, flightlog=s.flog, seed=seed).run()
+        except MissionAbortedError as exc:
+            print(f"gcs transfer: mission aborted: {exc}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print("gcs transfer: interrupted", file=sys.stderr)
+            return 130
+    where = "in-process arena (sim time)" if link.kind == "inprocess" else \
+        f"three processes over Zenoh (--speed {link.speed:g})"
+    text, report = review_transfer(s.log_path, where=where)
+    print(text)
+    for case in run.targets:
+        if case != "no_tl" and "no_tl" in run.targets:
+            print(f"gcs transfer: first target trial with {case} map = "
+                  f"{100 * run.ratio(case):.1f} % of the one without transfer")
+    print(f"gcs transfer: report {report}, log {s.log_path}")
+    return 0
+
+
+def up(vehicle: str, profile: str | None, arena_name: str, link: LinkOptions,
+       seed: int = 0) -> int:
+    """``gcs up``: spawn the arena for ``vehicle`` and log it until Ctrl-C."""
+    from dataclasses import replace
+
+    from gcs.arena import load_arena
+
+    arena = load_arena(arena_name)
+    link = replace(link, kind="spawn")
+    info = {"vehicle": vehicle, "speed": link.speed}
+    with Session(f"up-{vehicle}", "runs", None, link, info, _say("gcs up")) as s:
+        s.record_provenance(arena.source, [(vehicle, profile)], seed=seed)
+        with s.arena(vehicle, profile, arena, seed) as arena_link:
+            node = arena_link.node
+            print(f"gcs up: {vehicle} in {arena.name}; logs and MCAP in {s.run_dir}. MAVLink "
+                  f"GCS link on udp 14550 (QGroundControl, MAVProxy). Ctrl-C stops.")
+            try:
+                while True:
+                    arena_link.launcher.check()
+                    t = node.clock.now()
+                    if math.isfinite(t):
+                        st = node.status
+                        print(f"\r[{t:8.2f} s] {st.get('fcu_mode', '?'):10s} "
+                              f"armed={st.get('armed')} in_air={st.get('in_air')} "
+                              f"fcc={st.get('state')}", end="", flush=True)
+                    time.sleep(1.0)
+            except KeyboardInterrupt:
+                print("\ngcs up: stopping")
+    return 0
+
+
+__all__ = ["Session", "fly", "git_revision", "provenance", "run_dir_for", "transfer", "up"]
