@@ -1,6 +1,6 @@
 # An identification flight only: hover, excite the closed loop around the start point, fit
-# a model (gcs.learning.sysid) and fly no learning (learning.algorithm: none). The model is
-# written to the run directory (model.yaml) for missions that read it with source: file.
+# a model (gcs.learning.sysid) and fly no learning (learning.algorithm: none). The fitted
+# model is reported on the console and in the log's /events.
 mission: identify_antx
 vehicle: antx
 arena: flyart
