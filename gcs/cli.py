@@ -149,7 +149,11 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "speed", 1.0) <= 0:
         print("gcs: --speed must be > 0", file=sys.stderr)
         return 2
-    return args.fn(args)
+    try:
+        return args.fn(args)
+    except KeyboardInterrupt:  # the session has torn everything down and closed the log
+        print("gcs: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -166,6 +167,37 @@ def parse_learning(ls: Section, iterations: int | None = None, algorithm: str | 
                     model)
 
 
+class RunFields(NamedTuple):
+    """The fields every mission file shares: settle, safety, logging and seed."""
+
+    settle_tolerance: float
+    settle_hold: float
+    settle_timeout: float
+    speed_limit: float
+    margin: float
+    takeoff_altitude: float
+    log_dir: str
+    seed: int
+
+
+def parse_run_fields(s: Section, altitude: float) -> RunFields:
+    """``settle``, ``safety``, ``logging`` and ``seed`` of a mission or transfer mission."""
+    st = s.section("settle", {})
+    settle = (st.number("tolerance", 0.05, min=0.005, max=1.0),
+              st.number("hold", 1.0, min=0.0, max=30.0),
+              st.number("timeout", 30.0, min=1.0, max=600.0))
+    st.finish()
+    sf = s.section("safety", {})
+    safety = (sf.number("speed_limit", 3.0, min=0.1, max=10.0),
+              sf.number("margin", 0.3, min=0.0, max=2.0),
+              sf.number("takeoff_altitude", altitude, min=0.5, max=3.9))
+    sf.finish()
+    lg = s.section("logging", {})
+    log_dir = lg.text("dir", "runs")
+    lg.finish()
+    return RunFields(*settle, *safety, log_dir, s.integer("seed", 0, min=0))
+
+
 def load_mission(path: str | Path) -> Mission:
     """Load and validate a mission file; raise :class:`ConfigError` naming the field."""
     path = Path(path)
@@ -182,25 +214,12 @@ def load_mission(path: str | Path) -> Mission:
     trajectory = _trajectory(s.section("trajectory"), path.parent)
     controller = s.text("controller", "px4", choices=CONTROLLERS)
     learning = parse_learning(s.section("learning"))
-    st = s.section("settle", {})
-    settle_tol = st.number("tolerance", 0.05, min=0.005, max=1.0)
-    settle_hold = st.number("hold", 1.0, min=0.0, max=30.0)
-    settle_timeout = st.number("timeout", 30.0, min=1.0, max=600.0)
-    st.finish()
     between = s.text("between_iterations", "hover", choices=BETWEEN)
-    sf = s.section("safety", {})
-    speed_limit = sf.number("speed_limit", 3.0, min=0.1, max=10.0)
-    margin = sf.number("margin", 0.3, min=0.0, max=2.0)
-    takeoff_alt = sf.number("takeoff_altitude", trajectory.altitude, min=0.5, max=3.9)
-    sf.finish()
-    lg = s.section("logging", {})
-    log_dir = lg.text("dir", "runs")
-    lg.finish()
-    seed = s.integer("seed", 0, min=0)
+    rf = parse_run_fields(s, trajectory.altitude)
     s.finish()
     mission = Mission(name, str(path), vehicle, profile, arena, trajectory, controller,
-                      learning, settle_tol, settle_hold, settle_timeout, between, speed_limit,
-                      margin, takeoff_alt, log_dir, seed)
+                      learning, rf.settle_tolerance, rf.settle_hold, rf.settle_timeout, between,
+                      rf.speed_limit, rf.margin, rf.takeoff_altitude, rf.log_dir, rf.seed)
     _check_safety(mission, s)
     return mission
 

@@ -14,7 +14,6 @@ import math
 import threading
 import time
 from collections import deque
-from pathlib import Path
 
 import numpy as np
 
@@ -150,7 +149,7 @@ class GcsNode:
             return
         self.telemetry_count += 1
         if self.log is not None:
-            data = {k: v for k, v in m.items() if k != "t"}
+            data = {k: v for k, v in m.items() if k not in ("t", "v")}
             with self._lock:
                 self.log.log_telemetry(self.vehicle, float(m["t"]), data)
 

@@ -128,6 +128,19 @@ def _say(prog: str) -> Callable[[str], None]:
     return lambda text: print(f"{prog}: {text}")
 
 
+def _load(loader: Callable[[str], Any], path: str, prog: str) -> Any:
+    """The loaded mission, or None after printing why it was refused (exit code 2)."""
+    try:
+        return loader(path)
+    except ConfigError as exc:
+        print(f"{prog}: mission refused: {exc}", file=sys.stderr)
+        return None
+
+
+def _info(name: str, source: str, seed: int, link: LinkOptions) -> dict[str, Any]:
+    return {"mission": name, "source": source, "seed": seed, "speed": link.speed}
+
+
 def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
         out: str | None = None) -> int:
     """``gcs fly``: one learning mission; the exit code (0 done, 1 aborted, 2 refused,
@@ -136,14 +149,12 @@ def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
     from gcs.review import review
     from gcs.runner import MissionAbortedError, MissionRunner
 
-    try:
-        m = load_mission(mission_file)
-    except ConfigError as exc:
-        print(f"gcs fly: mission refused: {exc}", file=sys.stderr)
+    m = _load(load_mission, mission_file, "gcs fly")
+    if m is None:
         return 2
     seed = m.seed if seed is None else seed
-    info = {"mission": m.name, "source": m.source, "seed": seed, "speed": link.speed}
-    with Session(m.name, m.log_dir, out, link, info, _say("gcs fly")) as s:
+    with Session(m.name, m.log_dir, out, link, _info(m.name, m.source, seed, link),
+                 _say("gcs fly")) as s:
         print(f"gcs fly: {m.name} ({m.learning.algorithm}, {m.learning.iterations} trials) on "
               f"{m.vehicle}; run directory {s.run_dir}")
         s.record_provenance(m.source, [(m.vehicle, m.profile)], seed=seed)
@@ -186,14 +197,12 @@ def transfer(mission_file: str, link: LinkOptions, seed: int | None = None,
     from gcs.transfer_review import review_transfer
     from gcs.transfer_runner import TransferRunner
 
-    try:
-        tm = load_transfer_mission(mission_file)
-    except ConfigError as exc:
-        print(f"gcs transfer: mission refused: {exc}", file=sys.stderr)
+    tm = _load(load_transfer_mission, mission_file, "gcs transfer")
+    if tm is None:
         return 2
     seed = tm.seed if seed is None else seed
-    info = {"mission": tm.name, "source": tm.source_file, "seed": seed, "speed": link.speed}
-    with Session(tm.name, tm.log_dir, out, link, info, _say("gcs transfer")) as s:
+    with Session(tm.name, tm.log_dir, out, link, _info(tm.name, tm.source_file, seed, link),
+                 _say("gcs transfer")) as s:
         print(f"gcs transfer: {tm.name}: {tm.source.vehicle} ({tm.source.controller}) -> "
               f"{tm.target.vehicle} ({tm.target.controller}), {link.kind}; run directory "
               f"{s.run_dir}")

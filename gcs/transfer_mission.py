@@ -34,6 +34,7 @@ from gcs.mission import (
     _check_safety,
     _trajectory,
     parse_learning,
+    parse_run_fields,
 )
 from gcs.transfer import Plant
 from learnfly.config import ConfigError, Section, load_yaml
@@ -177,33 +178,21 @@ def load_transfer_mission(path: str | Path) -> TransferMission:
     maps = MapSettings(n_num, n_den, dc, wc, hf, rel_num, rel_den, samples, useed, hold,
                        tiebreak, G1, G2)
 
-    st = s.section("settle", {})
-    settle_tol = st.number("tolerance", 0.05, min=0.005, max=1.0)
-    settle_hold = st.number("hold", 1.0, min=0.0, max=30.0)
-    settle_timeout = st.number("timeout", 30.0, min=1.0, max=600.0)
-    st.finish()
-    sf = s.section("safety", {})
-    speed_limit = sf.number("speed_limit", 3.0, min=0.1, max=10.0)
-    margin = sf.number("margin", 0.3, min=0.0, max=2.0)
-    takeoff_alt = sf.number("takeoff_altitude", trajectory.altitude, min=0.5, max=3.9)
-    sf.finish()
-    lg = s.section("logging", {})
-    log_dir = lg.text("dir", "runs")
-    lg.finish()
-    seed = s.integer("seed", 0, min=0)
+    rf = parse_run_fields(s, trajectory.altitude)
     s.finish()
 
     def phase(suffix: str, vehicle: str, profile, controller: str, iterations: int) -> Mission:
         lp = replace(learning, iterations=iterations)
         return Mission(f"{name}/{suffix}", str(path), vehicle, profile, arena, trajectory,
-                       controller, lp, settle_tol, settle_hold, settle_timeout, "hover",
-                       speed_limit, margin, takeoff_alt, log_dir, seed)
+                       controller, lp, rf.settle_tolerance, rf.settle_hold, rf.settle_timeout,
+                       "hover", rf.speed_limit, rf.margin, rf.takeoff_altitude, rf.log_dir,
+                       rf.seed)
 
     source = phase("source", s_vehicle, s_profile, s_controller, N_S)
     target = phase("target", t_vehicle, t_profile, t_controller, N_T)
     _check_safety(source, s)
     return TransferMission(name, str(path), source, target, e_target, learnt, tuple(cases),
-                           maps, log_dir, seed)
+                           maps, rf.log_dir, rf.seed)
 
 
 __all__ = ["CASES", "MapSettings", "TransferMission", "load_transfer_mission"]

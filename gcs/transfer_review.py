@@ -87,9 +87,7 @@ def _plots(recs: dict[str, list[dict]], out: Path) -> list[Path]:
     ax.set_xlabel("iteration j")
     ax.set_ylabel("e_pos [m]")
     ax.legend(fontsize=8)
-    paths.append(out / "transfer_e_pos.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    paths.append(_save(plt, fig, out / "transfer_e_pos.png"))
     Y_d = np.asarray(recs["source"][0]["Y_d"])
     t = (recs["source"][0]["shift"] + np.arange(len(Y_d))) * recs["source"][0]["t_ilc"]
     for axis, name in ((0, "north"), (1, "east")):  # thesis Figs. 10.10 / 10.11
@@ -101,9 +99,7 @@ def _plots(recs: dict[str, list[dict]], out: Path) -> list[Path]:
         ax.set_ylabel(f"{name.capitalize()} [m]")
         ax.set_title(f"Target, first trial: {name} position with and without TL")
         ax.legend(fontsize=8)
-        paths.append(out / f"transfer_{name}.png")
-        fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
-        plt.close(fig)
+        paths.append(_save(plt, fig, out / f"transfer_{name}.png"))
     fig, ax = plt.subplots(figsize=(6, 7))  # thesis Fig. 10.12
     ax.plot(Y_d[:, 1], Y_d[:, 0], "k--", lw=2, label="reference")
     for c in cases:
@@ -114,10 +110,14 @@ def _plots(recs: dict[str, list[dict]], out: Path) -> list[Path]:
     ax.set_aspect("equal")
     ax.set_title("Target, first trial: eight-shape with and without TL")
     ax.legend(fontsize=8)
-    paths.append(out / "transfer_xy.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    paths.append(_save(plt, fig, out / "transfer_xy.png"))
     return paths
+
+
+def _save(plt, fig, path: Path) -> Path:
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
 
 
 def review_transfer(path: str | Path, out_dir: str | Path | None = None,

@@ -49,9 +49,25 @@ def test_mcap_holds_every_channel(silc_run):
     log = read_log(silc_run / "run.mcap")
     assert log.complete
     for topic, rate in (("/world/antx/truth", 250), ("/mocap/antx/pose", 100),
-                        ("/fcc/antx/setpoint", 20), ("/fcc/antx/status", 20)):
+                        ("/fcc/antx/setpoint", 20), ("/fcc/antx/status", 20),
+                        ("/fcu/antx/telemetry", 50)):
         td = log.topics[topic]
         span = td.t.max() - td.t.min()
         assert len(td) / span == pytest.approx(rate, rel=0.1), topic
     assert len(log.iterations()) == 6  # start and stop of 3 trials
     assert any("trial j = 2" in m["message"] for m in log.topics["/events"].messages)
+
+
+def test_mcap_holds_telemetry_fields_and_provenance(silc_run):
+    from gcs.flightlog import read_log
+
+    log = read_log(silc_run / "run.mcap")
+    tel = log.topics["/fcu/antx/telemetry"].messages
+    for key in ("position", "velocity", "quaternion", "q_sp", "thrust_sp", "rates_sp", "mode",
+                "armed", "landed", "landed_state"):
+        assert key in tel[-1], key
+    assert {m["mode"] for m in tel} >= {"AUTO_TAKEOFF", "AUTO_LOITER", "OFFBOARD", "AUTO_LAND"}
+    assert tel[-1]["landed"] and not tel[-1]["armed"]
+    (prov,) = log.topics["/provenance"].messages
+    assert prov["mission_file"] == "missions/eight_antx_silc.yaml"
+    assert "MPC_XY_P" in prov["vehicles"]["antx"]["px4_params"]

@@ -106,3 +106,12 @@ def test_short_transfer_mission_beats_the_baseline(tmp_path, capsys):
     assert e_tl < 0.3 * e_no, (e_tl, e_no)
     for name in ("report.md", "transfer_e_pos.png", "transfer_xy.png", "transfer_north.png"):
         assert (out / name).is_file()
+    from gcs.flightlog import read_log
+
+    log = read_log(out / "run.mcap")  # everything a learning run logs, for both vehicles
+    for veh in ("antx", "adam0"):
+        for topic in (f"/fcc/{veh}/setpoint", f"/fcc/{veh}/status", f"/fcu/{veh}/telemetry",
+                      f"/world/{veh}/truth", f"/mocap/{veh}/pose"):
+            assert len(log.topics[topic]) > 100, topic
+    (prov,) = log.topics["/provenance"].messages
+    assert set(prov["vehicles"]) == {"antx", "adam0"}
