@@ -3,8 +3,9 @@
 * :mod:`.weights` -- ``makeweight``-like first-order performance weight W(s).
 * :mod:`.plants` -- source/target models with dead time; uncertain families (samples, corners).
 * :mod:`.structure` -- fixed map structure eq. (10.10), Hurwitz by construction.
+* :mod:`.maps` -- the frozen :class:`TransferMap` and the verified weighted norm.
 * :mod:`.synthesis` -- robust min-max of eq. (10.7) on a frequency grid, verified with
-  ``control.norm``; the frozen :class:`TransferMap`.
+  ``control.norm``.
 * :mod:`.apply` -- u_2 = M u_1^L on a set-point table (Algorithm 4's transfer step; the
   mission itself is flown by :mod:`gcs.transfer_runner`), and :func:`learn`, the plant-level
   trial loop of the Table 10.2 study.
