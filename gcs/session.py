@@ -11,9 +11,7 @@ arguments and calls :func:`fly`, :func:`transfer` or :func:`up`.
 
 from __future__ import annotations
 
-import importlib.metadata
 import math
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -22,10 +20,10 @@ from pathlib import Path
 from typing import Any
 
 from gcs.arena import Arena
+from gcs.flightlog.provenance import collect
 from gcs.links import LinkOptions, open_link
 from gcs.mission import Mission
 from learnfly.config import ConfigError
-from learnfly.vehicle import load_description
 
 
 def run_dir_for(base: str | Path, mission: str) -> Path:
@@ -38,44 +36,6 @@ def run_dir_for(base: str | Path, mission: str) -> Path:
         k += 1
     d.mkdir(parents=True)
     return d
-
-
-def git_revision(where: Path = Path(__file__).parent) -> str | None:
-    """``git rev-parse HEAD`` in the package's directory; None when not a checkout."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True,
-                             text=True, timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else None
-
-
-def project_version() -> str | None:
-    try:
-        return importlib.metadata.version("learnfly")
-    except importlib.metadata.PackageNotFoundError:
-        return None
-
-
-def _text(path: str | Path | None) -> str | None:
-    try:
-        return Path(path).read_text() if path else None
-    except OSError:
-        return None
-
-
-def provenance(mission_file: str | Path, vehicles: Iterable[tuple[str, str | None]],
-               **extra: Any) -> dict[str, Any]:
-    """What a run was made of: the mission file (path, text), per vehicle its file (path,
-    text), profile and PX4 parameter snapshot, the project version and git revision."""
-    veh: dict[str, Any] = {}
-    for name, profile in vehicles:
-        d = load_description(name, profile)
-        veh[name] = {"file": d.source, "text": _text(d.source), "profile": d.profile,
-                     "px4_params": d.param_store().snapshot()}
-    return {"mission_file": str(mission_file), "mission_text": _text(mission_file),
-            "vehicles": veh, "version": project_version(), "git_revision": git_revision(),
-            **extra}
 
 
 class Session:
@@ -110,8 +70,8 @@ class Session:
 
     def record_provenance(self, mission_file: str | Path,
                           vehicles: Iterable[tuple[str, str | None]], **extra: Any) -> None:
-        self.flog.log_provenance(0.0, provenance(mission_file, vehicles,
-                                                 link=self.link.kind, **extra))
+        self.flog.log_provenance(0.0, collect(mission_file, vehicles, link=self.link.kind,
+                                              **extra))
 
     @contextmanager
     def arena(self, vehicle: str, profile: str | None, arena: Arena, seed: int, flog=None,
@@ -264,4 +224,4 @@ def up(vehicle: str, profile: str | None, arena_name: str, link: LinkOptions,
     return 0
 
 
-__all__ = ["Session", "fly", "git_revision", "provenance", "run_dir_for", "transfer", "up"]
+__all__ = ["Session", "fly", "run_dir_for", "transfer", "up"]

@@ -1,17 +1,15 @@
 """The session's pieces: provenance, the Zenoh node's telemetry channel, the one NavState
 mode vocabulary on the Zenoh link, and the shifted log of a multi-phase mission."""
 
-import json
 from types import SimpleNamespace
 
 from gcs.arena import load_arena
 from gcs.links import LinkOptions
 from gcs.logwire import ShiftedLog
 from gcs.process import GcsNode, ZenohLink
-from gcs.session import Session, provenance
+from gcs.session import Session
 from learnfly.messages import encode_json
 from learnfly.records import SetpointRecord
-from learnfly.vehicle import load_description
 
 
 class _Sample:
@@ -27,17 +25,6 @@ class _Log:
         return lambda *a, **kw: self.calls.append((name, a, kw)) or True
 
 
-def test_provenance_names_the_files_parameters_and_version():
-    p = provenance("missions/eight_antx_silc.yaml", [("antx", None), ("adam0", None)])
-    assert "mission: eight_antx_silc" in p["mission_text"]
-    d = load_description("antx")
-    assert p["vehicles"]["antx"]["file"] == d.source
-    assert p["vehicles"]["antx"]["px4_params"] == d.param_store().snapshot()
-    assert "MPC_XY_P" in json.dumps(p["vehicles"]["adam0"]["px4_params"])
-    assert p["version"] and "text" in p["vehicles"]["adam0"]
-    assert p["git_revision"] is None or len(p["git_revision"]) == 40
-
-
 def test_session_writes_provenance_once_and_closes_on_errors(tmp_path):
     from gcs.flightlog import read_log
 
@@ -50,7 +37,7 @@ def test_session_writes_provenance_once_and_closes_on_errors(tmp_path):
     log = read_log(tmp_path / "run" / "run.mcap")
     assert log.complete
     (rec,) = log.topics["/provenance"].messages
-    assert rec["vehicles"]["antx"]["profile"] == "base" and rec["link"] == "inprocess"
+    assert rec["vehicles"]["antx"]["profile"] == "base" and rec["run"]["link"] == "inprocess"
 
 
 def test_gcs_node_logs_fcu_telemetry_and_survives_bad_messages():
