@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from fcc.actions import AttitudeSetpoint, PositionSetpoint
 from fcc.adaptive.cascade import AdaptivePositionController, CascadeDesign, VehicleState
 from fcc.adaptive.l1 import L1Augmentation, L1Design
 from fcc.adaptive.mrac import MracDesign
@@ -44,7 +45,7 @@ class VehicleModel:
 
 
 class Controller:
-    """One selected controller; ``command`` returns an action kind and its arguments."""
+    """One selected controller; ``command`` returns the set-point action to send."""
 
     def __init__(self, name: str, model: VehicleModel):
         if name not in NAMES:
@@ -67,22 +68,22 @@ class Controller:
     def high_rate(self) -> bool:
         return self.name != "px4"
 
-    def command(self, t: float, state: VehicleState | None, p_d: np.ndarray,
-                yaw: float) -> tuple[str, dict[str, Any], bool, str]:
-        """``(kind, args, ok, reason)``: kind 'setpoint' or 'attitude'."""
+    def command(self, t: float, state: VehicleState | None, p_d: np.ndarray, yaw: float
+                ) -> tuple[PositionSetpoint | AttitudeSetpoint, bool, str]:
+        """``(set-point, ok, reason)`` for the position reference ``p_d`` (NED) and ``yaw``
+        [rad]; ``ok = False`` asks the FCC to fall back to ``px4`` (``reason`` says why)."""
         if self.name == "px4" or state is None:
-            return "setpoint", {"position": p_d, "yaw": yaw}, self.name == "px4", \
+            return PositionSetpoint(p_d, yaw=yaw), self.name == "px4", \
                 "no state" if state is None else ""
         if self.name == "l1":
             cmd = self.core.update(t, state, p_d, np.zeros(3), np.zeros(3))
-            return "setpoint", {"position": cmd.position, "velocity": cmd.velocity,
-                                "acceleration": cmd.acceleration, "yaw": yaw}, cmd.ok, \
-                cmd.reason
+            return PositionSetpoint(cmd.position, cmd.velocity, cmd.acceleration, yaw), \
+                cmd.ok, cmd.reason
         if not self._engaged:
             self.core.engage(state)
             self._engaged = True
         cmd = self.core.update(t, state, p_d, yaw)
-        return "attitude", {"q": cmd.q_d, "thrust": cmd.thrust}, cmd.ok, cmd.reason
+        return AttitudeSetpoint(cmd.q_d, cmd.thrust), cmd.ok, cmd.reason
 
     def status(self) -> dict[str, Any]:
         out: dict[str, Any] = {"controller": self.name}

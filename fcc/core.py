@@ -6,9 +6,9 @@ fly a set-point table), streams position set-points in OFFBOARD at ``setpoint_ra
 and watches the GCS: without a GCS message for ``gcs_timeout`` it holds where it is, after
 ``gcs_land_timeout`` it lands, and when the GCS comes back it takes commands again.
 
-The shell (``fcc.process``, MAVSDK + Zenoh) calls ``on_mocap``, ``on_command``,
-``on_fcu`` as messages arrive and ``step(t)`` regularly, and executes the returned
-:class:`Action` list. Everything it sent is kept for the status and the log.
+The shell (``fcc.process``, MAVSDK + Zenoh, or the in-process arena) calls ``on_mocap``,
+``on_command``, ``on_fcu`` as messages arrive and ``step(t)`` regularly, and executes the
+returned :mod:`fcc.actions` list. Everything it sent is kept for the status and the log.
 """
 
 from __future__ import annotations
@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from fcc import actions as act
+from fcc.actions import Action
 from fcc.adaptive.cascade import VehicleState
 from fcc.controllers import NAMES as CONTROLLERS
 from fcc.controllers import Controller, VehicleModel
@@ -43,18 +45,10 @@ class FccConfig:
     model: VehicleModel | None = None  # what the adaptive controllers believe
 
 
-@dataclass(frozen=True)
-class Action:
-    """What the shell must do: ``kind`` in arm, disarm, takeoff, land, hold, offboard,
-    setpoint, vision; ``args`` its arguments."""
-
-    kind: str
-    args: dict[str, Any] = field(default_factory=dict)
-
-
 @dataclass
 class FcuDigest:
-    """What the FCC knows of the FCU from telemetry."""
+    """What the FCC knows of the FCU from telemetry; ``mode`` is a
+    :class:`learnfly.px4.NavState` name (or ``"UNKNOWN"``)."""
 
     armed: bool = False
     in_air: bool = False
@@ -115,11 +109,11 @@ class FccCore:
             case cmds.Heartbeat():
                 pass
             case cmds.Arm():
-                self._pending.append(Action("arm"))
+                self._pending.append(act.Arm())
             case cmds.Disarm():
-                self._pending.append(Action("disarm"))
+                self._pending.append(act.Disarm())
             case cmds.Takeoff(altitude=alt):
-                self._pending.append(Action("takeoff", {"altitude": alt}))
+                self._pending.append(act.Takeoff(alt))
                 self.state = "idle"
             case cmds.Goto(position=position, yaw=yaw):
                 self.target = np.array(position, dtype=float)
@@ -130,7 +124,7 @@ class FccCore:
                 self._start_streaming("hold")
             case cmds.Land():
                 self.state = "landing"
-                self._pending.append(Action("land"))
+                self._pending.append(act.Land())
             case cmds.Table():
                 self._fly_table(t, cmd)
             case cmds.SelectController(name=name):
@@ -165,7 +159,7 @@ class FccCore:
     def _start_streaming(self, state: str) -> None:
         if self.state not in ("hold", "goto", "table", "gcs_lost_hold"):
             self._next_setpoint = -math.inf
-            self._pending.append(Action("offboard"))  # after the first set-points
+            self._pending.append(act.StartOffboard())  # after the first set-points
         self.state = state
 
     def _here(self) -> np.ndarray:
@@ -182,7 +176,7 @@ class FccCore:
         if self._latest_pose is not None and self._latest_pose[0] > self._last_vision_capture \
                 and t - self._last_vision_sent >= 1.0 / self.config.vision_rate_hz - 1e-9:
             tc, p, q = self._latest_pose
-            actions.append(Action("vision", {"capture_time": tc, "position": p, "quaternion": q}))
+            actions.append(act.VisionPose(tc, p, q))
             self._last_vision_sent = t
             self._last_vision_capture = tc
         # set-point streaming
@@ -202,7 +196,7 @@ class FccCore:
                 k_next = max(0, math.floor((t - tb.start) / tb.t_ilc + 1e-9) + 1)
                 self._next_setpoint = min(self._next_setpoint, tb.start + k_next * tb.t_ilc)
             sp, j, k = self._setpoint(t)
-            actions.append(Action("setpoint", {"position": sp, "yaw": self.yaw}))
+            actions.append(act.PositionSetpoint(sp, yaw=self.yaw))
             self.sent.append(SetpointRecord(t, j, k, tuple(float(v) for v in sp)))
         actions.extend(self._pending)  # offboard after the first set-point of a stream
         self._pending.clear()
@@ -211,7 +205,7 @@ class FccCore:
     def _control(self, t: float, actions: list[Action]) -> None:
         """An adaptive controller's command for the current position set-point."""
         sp, j, k = self._setpoint(t)
-        kind, args, ok, reason = self.controller.command(t, self._vehicle_state(), sp, self.yaw)
+        action, ok, reason = self.controller.command(t, self._vehicle_state(), sp, self.yaw)
         if not ok:
             self.events.append(f"{t:.2f} {self.controller.name} fell back to px4 hold: {reason}")
             self.controller = self._make_controller("px4")
@@ -220,7 +214,7 @@ class FccCore:
                 self.state = "hold"
             self._next_setpoint = -math.inf
             return
-        actions.append(Action(kind, args))
+        actions.append(action)
         self.sent.append(SetpointRecord(t, j, k, tuple(float(v) for v in sp)))
 
     def _vehicle_state(self) -> VehicleState | None:
@@ -254,7 +248,7 @@ class FccCore:
         if self.gcs_lost and self.state == "gcs_lost_hold" and \
                 silent > self.config.gcs_land_timeout:
             self.state = "gcs_lost_land"
-            actions.append(Action("land"))
+            actions.append(act.Land())
             self.events.append(f"{t:.2f} GCS lost for {silent:.1f} s: landing")
 
     def status(self) -> dict[str, Any]:

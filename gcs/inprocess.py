@@ -4,26 +4,100 @@ path, two ways to run it).
 
 The wiring mirrors the three processes: world truth -> mocap emulator -> FCC core ->
 (vision, set-points, commands) -> autopilot; GCS commands go straight to the FCC core.
-The FCU's MAVLink set-point path is modelled by the vehicle's ``setpoint_link.delay``.
+:class:`InProcessExecutor` takes the FCC's typed actions as the MAVSDK shell does: each
+set-point and pose becomes the MAVLink message MAVSDK would send for it
+(:mod:`fcc.mavlink_encoding`) and passes the same validation fcu-sim's MAVLink endpoint
+applies (:mod:`fcu_sim.mavlink.setpoints`); a refused one is counted with its reason and
+never flown. Position set-points then take the vehicle's ``setpoint_link.delay``, as through
+fcu-sim with ``--setpoint-delay vehicle``.
 """
 
 from __future__ import annotations
 
-import math
+from collections import Counter, deque
 
 import numpy as np
 
+from fcc import actions as act
+from fcc import mavlink_encoding as enc
 from fcc.controllers import VehicleModel
-from fcc.core import Action, FccConfig, FccCore, FcuDigest
-from fcu_sim.commander import AttitudeSetpoint
+from fcc.core import FccConfig, FccCore, FcuDigest
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.harness import Simulation
-from fcu_sim.physics.sensors import PositionSample
+from fcu_sim.mavlink import setpoints
 from gcs.arena import Arena, load_arena
 from gcs.mocap import MocapEmulator, TruthSample
 from learnfly import commands as cmds
-from learnfly.geometry import quat_to_euler
 from learnfly.px4 import LandedState, NavState
+
+
+class InProcessExecutor:
+    """FCC actions -> the simulation, through the FCU's MAVLink set-point validation.
+
+    ``refused[what]`` counts the refusals ("Set-point", "Vision"), ``refusals`` keeps the
+    latest ``(t, what, reason)``.
+    """
+
+    def __init__(self, sim: Simulation):
+        self.sim = sim
+        self.want_offboard = False
+        self.refused: Counter[str] = Counter()
+        self.refusals: deque[tuple[float, str, str]] = deque(maxlen=256)
+
+    def _refuse(self, what: str, reason: str) -> None:
+        self.refused[what] += 1
+        self.refusals.append((self.sim.t, what, reason))
+
+    def _offboard(self, sp, reason: str) -> None:
+        """What fcu-sim's endpoint does with a decoded set-point (``Endpoint._offboard``)."""
+        sim = self.sim
+        if isinstance(sp, TrajectorySetpoint) and sim.setpoint_delay > 0:
+            sim.send(sp)  # the set-point link's delay; the commander checks on delivery
+        elif sp is None or not sim.commander.offboard_setpoint(sim.t, sp):
+            self._refuse("Set-point", reason or "invalid set-point")
+
+    def execute(self, a: act.Action) -> None:
+        """Carry out one FCC action."""
+        sim = self.sim
+        match a:
+            case act.PositionSetpoint():
+                m = enc.encode(a)
+                sp, reason = setpoints.position_target(
+                    m.coordinate_frame, m.type_mask, (m.x, m.y, m.z), (m.vx, m.vy, m.vz),
+                    (m.afx, m.afy, m.afz), m.yaw, m.yaw_rate, sim.estimate.yaw)
+                self._offboard(sp, reason)
+            case act.AttitudeSetpoint():
+                m = enc.encode(a)
+                sp, reason = setpoints.attitude_target(
+                    m.type_mask, m.q, (m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate),
+                    m.thrust, m.thrust_body)
+                self._offboard(sp, reason)
+            case act.VisionPose():
+                m = enc.encode(a)
+                sample, reason = setpoints.vision_fix(sim.t, (m.x, m.y, m.z),
+                                                      euler=(m.roll, m.pitch, m.yaw))
+                if sample is None:
+                    self._refuse("Vision", reason)
+                else:
+                    sim.autopilot.on_position_fix(sample, "vision")
+            case act.StartOffboard():
+                self.want_offboard = True
+            case act.Arm():
+                sim.arm()
+            case act.Disarm():
+                sim.disarm()
+            case act.Takeoff(altitude=alt):
+                sim.takeoff(alt)
+            case act.Land():
+                self.want_offboard = False
+                sim.land()
+            case _:
+                raise TypeError(f"not an FCC action: {a!r}")
+
+    def tick(self) -> None:
+        """Request OFFBOARD until the FCU is in it (as the MAVSDK shell retries)."""
+        if self.want_offboard and self.sim.nav_state != NavState.OFFBOARD:
+            self.want_offboard = not self.sim.set_mode(NavState.OFFBOARD)
 
 
 class InProcessArena:
@@ -42,7 +116,7 @@ class InProcessArena:
         self.fcc = FccCore(fcc or FccConfig(vehicle, body,
                                             model=VehicleModel.load(vehicle, profile)))
         self.body = body
-        self._want_offboard = False
+        self.executor = InProcessExecutor(self.sim)
         self.gcs_alive = True  # the GCS heartbeats at 10 Hz while this is True
         self.frames: list = []  # the mocap frames the GCS saw (it runs the cameras)
         self.sim.add_task(self.TICK, self._tick, "arena")
@@ -76,40 +150,8 @@ class InProcessArena:
                                      mode=sim.nav_state.name, position=est.position,
                                      velocity=est.velocity, yaw=est.yaw, t=t))
         for action in self.fcc.step(t):
-            self._execute(action)
-        if self._want_offboard and sim.nav_state != NavState.OFFBOARD:
-            self._want_offboard = not sim.set_mode(NavState.OFFBOARD)  # retried, as a shell
-
-    def _execute(self, a: Action) -> None:
-        sim = self.sim
-        if a.kind == "vision":
-            yaw = quat_to_euler(a.args["quaternion"])[2]
-            sim.autopilot.on_position_fix(
-                PositionSample(a.args["capture_time"], a.args["position"], yaw), "vision")
-        elif a.kind == "setpoint":
-            nan3 = np.full(3, math.nan)
-            sim.send(TrajectorySetpoint(np.asarray(a.args["position"], dtype=float),
-                                        np.asarray(a.args.get("velocity", nan3), dtype=float),
-                                        np.asarray(a.args.get("acceleration", nan3), dtype=float),
-                                        a.args.get("yaw", math.nan)))
-        elif a.kind == "attitude":
-            # attitude set-points come from the FCC on the drone, over the serial link:
-            # the arena's transport delay of the position set-points does not apply
-            sim.send(AttitudeSetpoint(np.asarray(a.args["q"], dtype=float),
-                                      float(a.args["thrust"])), delayed=False)
-        elif a.kind == "offboard":
-            self._want_offboard = True
-        elif a.kind == "arm":
-            sim.arm()
-        elif a.kind == "disarm":
-            sim.disarm()
-        elif a.kind == "takeoff":
-            sim.takeoff(a.args["altitude"])
-        elif a.kind == "land":
-            self._want_offboard = False
-            sim.land()
-        elif a.kind == "hold":
-            sim.hold()
+            self.executor.execute(action)
+        self.executor.tick()
 
     @property
     def truth(self):

@@ -4,6 +4,7 @@
 import numpy as np
 import pytest
 
+from fcc import actions as act
 from fcc.core import FccConfig, FccCore, FcuDigest
 from fcc.setpoint_table import SetpointTable
 from learnfly import commands as cmds
@@ -49,11 +50,15 @@ def test_vision_forwarded_at_100hz_and_setpoints_streamed_at_20hz():
     core = _core()
     core.on_command(0.0, cmds.Goto(position=[1.0, 0.0, -2.0]))
     actions = _run(core, 0.0, 2.0, dt=0.0025)
-    kinds = [a.kind for _, a in actions]
-    assert kinds.count("vision") == pytest.approx(200, abs=2)
-    assert kinds.count("setpoint") == pytest.approx(40, abs=1)
+    kinds = [type(a) for _, a in actions]
+    assert kinds.count(act.VisionPose) == pytest.approx(200, abs=2)
+    assert kinds.count(act.PositionSetpoint) == pytest.approx(40, abs=1)
     # OFFBOARD is requested once, after the first set-point of the stream
-    assert kinds.count("offboard") == 1 and kinds.index("setpoint") < kinds.index("offboard")
+    assert kinds.count(act.StartOffboard) == 1
+    assert kinds.index(act.PositionSetpoint) < kinds.index(act.StartOffboard)
+    sp = next(a for _, a in actions if isinstance(a, act.PositionSetpoint))
+    assert sp.position == (1.0, 0.0, -2.0) and sp.yaw == 0.0
+    assert all(np.isnan(sp.velocity)) and all(np.isnan(sp.acceleration))  # not set
 
 
 def test_table_playback_records_what_was_sent():
@@ -84,10 +89,10 @@ def test_gcs_loss_holds_then_lands_and_recovers():
     core.on_command(0.0, cmds.Goto(position=[1.0, 0.0, -2.0]))
     actions = _run(core, 0.0, 12.0, gcs=False)
     assert core.gcs_lost
-    hold_t = next(t for t, a in actions if a.kind == "setpoint" and
-                  a.args["position"][0] == pytest.approx(0.0))
+    hold_t = next(t for t, a in actions if isinstance(a, act.PositionSetpoint) and
+                  a.position[0] == pytest.approx(0.0))
     assert hold_t == pytest.approx(1.0, abs=0.06)  # gcs_timeout
-    land_t = next(t for t, a in actions if a.kind == "land")
+    land_t = next(t for t, a in actions if isinstance(a, act.Land))
     assert land_t == pytest.approx(10.0, abs=0.02)  # gcs_land_timeout
     core.on_command(12.0, cmds.Heartbeat())
     assert not core.gcs_lost
