@@ -39,7 +39,6 @@ class FccConfig:
     setpoint_rate_hz: float = 20.0
     gcs_timeout: float = 1.0  # s without GCS messages -> hold
     gcs_land_timeout: float = 10.0  # s without GCS messages -> land
-    takeoff_altitude: float = 2.0
     controller: str = "px4"  # px4 | mrac | mrac-hedging | l1 (fcc/controllers.py)
     control_rate_hz: float = 100.0  # set-point rate of the adaptive controllers
     model: VehicleModel | None = None  # what the adaptive controllers believe
@@ -55,8 +54,6 @@ class FcuDigest:
     mode: str = "UNKNOWN"
     position: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
     velocity: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
-    yaw: float = 0.0
-    t: float = -math.inf
 
 
 class FccCore:

@@ -49,7 +49,7 @@ def fcu_time(telemetry) -> float | None:
     return us * 1e-6 if us > 0 else None
 
 
-def read_fcu(telemetry, t: float) -> FcuDigest | None:
+def read_fcu(telemetry) -> FcuDigest | None:
     """What the FCU reports (None before its first telemetry)."""
     try:
         pv = telemetry.position_velocity_ned()
@@ -61,7 +61,7 @@ def read_fcu(telemetry, t: float) -> FcuDigest | None:
     return FcuDigest(armed=bool(armed), in_air=bool(in_air),
                      mode=nav_state_name(getattr(mode, "name", str(mode))),
                      position=np.array([p.north_m, p.east_m, p.down_m]),
-                     velocity=np.array([v.north_m_s, v.east_m_s, v.down_m_s]), t=t)
+                     velocity=np.array([v.north_m_s, v.east_m_s, v.down_m_s]))
 
 
 class MavsdkExecutor:

@@ -112,7 +112,7 @@ class FccProcess:
                 t = self.clock.now()
                 self._drain(t)
                 if math.isfinite(t):
-                    digest = read_fcu(tel, t)
+                    digest = read_fcu(tel)
                     if digest is not None:
                         self.core.on_fcu(t, digest)
                         fcu.on_fcu(digest)

@@ -148,7 +148,7 @@ class InProcessArena:
         self.fcc.on_fcu(t, FcuDigest(armed=sim.armed,
                                      in_air=sim.landed_state != LandedState.ON_GROUND,
                                      mode=sim.nav_state.name, position=est.position,
-                                     velocity=est.velocity, yaw=est.yaw, t=t))
+                                     velocity=est.velocity))
         for action in self.fcc.step(t):
             self.executor.execute(action)
         self.executor.tick()

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from fcc.adaptive.projection import smooth_projection
-from fcc.adaptive.robust import sigma_modification
+from studies.congelation.robust import sigma_modification
 
 __all__ = [
     "E_LOG",

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from fcc.adaptive.projection import smooth_projection
-from fcc.adaptive.robust import abs_elementwise, plus
+from studies.congelation.robust import abs_elementwise, plus
 
 __all__ = [
     "J0_THESIS",

@@ -141,7 +141,7 @@ def test_telemetry_modes_are_nav_states_and_attitude_stamps_are_the_clock():
             position_velocity_ned=lambda: SimpleNamespace(position=ned, velocity=ned),
             flight_mode=lambda n=mavsdk_name: SimpleNamespace(name=n), armed=lambda: True,
             in_air=lambda: True)
-        assert read_fcu(tel, 5.0).mode == nav
+        assert read_fcu(tel).mode == nav
     stamps = SimpleNamespace(attitude_euler=lambda: SimpleNamespace(timestamp_us=12_340_000),
                              attitude_quaternion=lambda: SimpleNamespace(timestamp_us=12_320_000))
     assert fcu_time(stamps) == pytest.approx(12.34)

@@ -1,11 +1,11 @@
-"""fcc.adaptive.robust: eq. (3.27), Lemma 1, Lemma 2 (eq. 4.33), eq. (3.46)."""
+"""studies.congelation.robust: eq. (3.27), Lemma 1, Lemma 2 (eq. 4.33), eq. (3.46)."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from scipy.optimize import minimize_scalar
 
-from fcc.adaptive import (
+from studies.congelation.robust import (
     ALPHA_STAR,
     X_STAR,
     abs_elementwise,

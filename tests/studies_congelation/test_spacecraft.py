@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from fcc.adaptive import plus
 from studies.congelation.metrics import error_norms
+from studies.congelation.robust import plus
 from studies.congelation.spacecraft import (
     J0_THESIS,
     VARIANTS,
