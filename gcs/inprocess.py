@@ -25,6 +25,7 @@ from fcc.core import FccConfig, FccCore, FcuDigest
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.harness import Simulation
 from fcu_sim.mavlink import setpoints
+from fcu_sim.telemetry_digest import digest
 from gcs.arena import Arena, load_arena
 from gcs.mocap import MocapEmulator, TruthSample
 from learnfly import commands as cmds
@@ -156,6 +157,11 @@ class InProcessArena:
     @property
     def truth(self):
         return self.sim.truth
+
+    def telemetry(self) -> dict:
+        """The FCU telemetry fields fcu-sim publishes on ``learnfly/fcu/<veh>/telemetry``
+        (one builder: :func:`fcu_sim.telemetry_digest.digest`)."""
+        return digest(self.sim.autopilot)
 
     def horizontal_error(self, target: np.ndarray) -> float:
         return float(np.linalg.norm(self.sim.truth.position[:2] - np.asarray(target)[:2]))

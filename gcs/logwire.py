@@ -18,8 +18,6 @@ import dataclasses
 import math
 from typing import Any
 
-import numpy as np
-
 from learnfly.records import IterationRecord, SetpointRecord
 
 TELEMETRY_HZ = 50.0
@@ -60,34 +58,6 @@ class ShiftedLog:
         return self.flog.log_setpoint(veh, dataclasses.replace(rec, t=rec.t + self.offset))
 
 
-def _floats(v: Any) -> list[float] | None:
-    if v is None:
-        return None
-    return [float(x) for x in np.ravel(v)]
-
-
-def telemetry_digest(sim) -> dict[str, Any]:
-    """The FCU telemetry fields of fcu-sim's ``telemetry_key`` message, read from an
-    in-process simulation: its estimate, the autopilot's set-points, nav_state, armed and
-    landed_state (missing attributes are logged as None)."""
-    est = sim.estimate
-    ap = getattr(sim, "autopilot", None)
-    estimator = getattr(ap, "estimator", None)
-    landed_state = sim.landed_state
-    return {
-        "position": _floats(getattr(est, "position", None)),
-        "velocity": _floats(getattr(est, "velocity", None)),
-        "quaternion": _floats(getattr(estimator, "q", None)),
-        "q_sp": _floats(getattr(ap, "q_sp", None)),
-        "thrust_sp": None if ap is None else float(ap.thrust_sp),
-        "rates_sp": _floats(getattr(ap, "rate_sp", None)),
-        "mode": sim.nav_state.name,
-        "armed": bool(sim.armed),
-        "landed": landed_state.name == "ON_GROUND",
-        "landed_state": landed_state.name,
-    }
-
-
 def wire_inprocess(arena, flog, vehicle: str, truth_hz: float = 250.0) -> None:
     """Log ``arena`` (a :class:`gcs.inprocess.InProcessArena`) to ``flog`` on sim time."""
     sim = arena.sim
@@ -114,7 +84,7 @@ def wire_inprocess(arena, flog, vehicle: str, truth_hz: float = 250.0) -> None:
         n_frames[0] = len(arena.frames)
 
     def telemetry(sim, t: float) -> None:
-        flog.log_telemetry(vehicle, t, telemetry_digest(sim))
+        flog.log_telemetry(vehicle, t, arena.telemetry())
 
     sim.add_task(1.0 / truth_hz, truth, "log-truth")
     sim.add_task(1.0 / STATUS_HZ, fcc, "log-fcc")
@@ -122,4 +92,4 @@ def wire_inprocess(arena, flog, vehicle: str, truth_hz: float = 250.0) -> None:
     sim.add_task(1.0 / TELEMETRY_HZ, telemetry, "log-telemetry")
 
 
-__all__ = ["ShiftedLog", "TELEMETRY_HZ", "telemetry_digest", "wire_inprocess"]
+__all__ = ["ShiftedLog", "TELEMETRY_HZ", "wire_inprocess"]

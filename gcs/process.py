@@ -24,7 +24,6 @@ from learnfly import commands as cmds
 from learnfly import keys
 from learnfly import messages as msg
 from learnfly.clock import SimClock
-from learnfly.px4 import NavState, nav_state_name
 from learnfly.records import RecordError, SetpointRecord
 from learnfly.transport import DEFAULT_ENDPOINT, open_session
 
@@ -205,13 +204,7 @@ class ZenohLink:
 
     def mode(self) -> str:
         """The FCU's :class:`learnfly.px4.NavState` name as the FCC reports it."""
-        mode = str(self._status("fcu_mode", "UNKNOWN"))
-        if mode in NavState.__members__:
-            return mode
-        # tolerant fallback while FCCs that report MAVSDK flight-mode names are about
-        # (issue 13): translate with the shared vocabulary; remove once every FCC reports
-        # NavState names
-        return nav_state_name(mode)
+        return str(self._status("fcu_mode", "UNKNOWN"))
 
     def controller(self) -> str:
         return str(self._status("controller", "px4"))

@@ -59,8 +59,8 @@ def test_zenoh_link_reports_navstate_names():
     node = SimpleNamespace(status={"fcu_mode": "AUTO_LOITER", "controller": "mrac"})
     link = ZenohLink(node)
     assert link.mode() == "AUTO_LOITER" and link.controller() == "mrac"
-    node.status["fcu_mode"] = "HOLD"  # an FCC still reporting MAVSDK names: translated
-    assert link.mode() == "AUTO_LOITER"
+    node.status["fcu_mode"] = "HOLD"  # not a NavState name: passed on as it is, never remapped
+    assert link.mode() == "HOLD"
     node.status["fcu_mode"] = "OFFBOARD"
     assert link.mode() == "OFFBOARD"
 
