@@ -12,7 +12,7 @@ the ILC trial, ``k`` the sample of a set-point table; ``null`` means "not set".
 
 Every JSON schema lists each field with its type, unit and meaning and which are required;
 ``additionalProperties: false`` where the set of fields is fixed (the controller internals
-of the FCC status and the learner parameters stay open). ``tests/flightlog/test_schemas.py``
+of the FCC status and the learner parameters stay open). ``tests/gcs/flightlog/test_schemas.py``
 validates every message of a real run against them; add a field here when a producer gains
 one.
 """

@@ -301,7 +301,7 @@ def simulate(
 
     The stair of :math:`\\theta` is discontinuous every 0.1 s, so the solver is restarted
     on each stair interval (no step straddles a jump); within an interval the vector field
-    is smooth. Tolerances: see the convergence test in ``tests/studies_congelation``.
+    is smooth. Tolerances: see the convergence test in ``tests/studies/congelation``.
 
     Returns
     -------

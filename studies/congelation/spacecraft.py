@@ -320,7 +320,7 @@ def simulate(
     """Integrate eq. (4.1) in closed loop with ``controller`` over [0, horizon].
 
     The vector field is smooth (sinusoidal :math:`J_1`), so one adaptive solve; the
-    tolerance is justified by the convergence test in ``tests/studies_congelation``.
+    tolerance is justified by the convergence test in ``tests/studies/congelation``.
     """
     n_log = int(round(horizon / dt_log))
     t_log = dt_log * np.arange(n_log + 1)

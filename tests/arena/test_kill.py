@@ -153,7 +153,7 @@ def test_kill_fcc_mid_flight_fcu_failsafe_lands(tmp_path):
         print(f"after the FCC died at sim ~{t_kill:.2f} s (sim s, mode, armed):",
               [(round(t, 1), c, a) for t, c, a in states])
         # within a few sim seconds of the kill (1 Hz heartbeats; the exact failsafe timings
-        # are pinned in sim time by tests/mavlink/test_offboard.py)
+        # are pinned in sim time by tests/fcu_sim/mavlink/test_offboard.py)
         assert land and t_kill < land[0] <= t_kill + 4.0
         assert not states[-1][2], "not disarmed after the landing"
         proc.send_signal(signal.SIGKILL)

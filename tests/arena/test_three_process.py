@@ -15,7 +15,7 @@ from gcs.process import GcsNode, ZenohLink
 from learnfly import commands as cmds
 from learnfly.trajectory import EightShape
 
-INSTANCE = 81  # tests/mavlink uses 11-61; tests/arena 81-89
+INSTANCE = 81  # tests/fcu_sim/mavlink uses 11-61; tests/arena 81-89
 SPEED = 2.0
 
 

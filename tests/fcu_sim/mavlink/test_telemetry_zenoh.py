@@ -12,8 +12,8 @@ import pytest
 
 from learnfly import keys
 from learnfly.messages import decode_json
-from tests.mavlink.mav import Client
-from tests.mavlink.test_process import run
+from tests.fcu_sim.mavlink.mav import Client
+from tests.fcu_sim.mavlink.test_process import run
 
 INSTANCES = (38, 39)
 ENDPOINT = "tcp/127.0.0.1:7936"

@@ -10,7 +10,7 @@ import yaml
 
 from gcs.learn import relearn, stop_records
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 INSTANCE = 87
 
 

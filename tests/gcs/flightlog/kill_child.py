@@ -1,6 +1,6 @@
 """Child process of the kill -9 test: logs the synthetic run until killed.
 
-``python tests/flightlog/kill_child.py RUN_DIR SPEED`` writes ``RUN_DIR/run.mcap`` at
+``python tests/gcs/flightlog/kill_child.py RUN_DIR SPEED`` writes ``RUN_DIR/run.mcap`` at
 ``SPEED`` x real time and, after each truth sample, prints the sim time (s) of the newest
 message it has handed to the writer, unbuffered. The parent kills it with SIGKILL, or
 stops it with SIGTERM, which this shell turns into a clean close (the pattern a process
@@ -14,10 +14,10 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
 
 from gcs.flightlog import FlightLog  # noqa: E402
-from tests.flightlog.synth import calls  # noqa: E402
+from tests.gcs.flightlog.synth import calls  # noqa: E402
 
 
 def main() -> None:

@@ -1,5 +1,5 @@
 """Acceptance 3: a seeded, bounded fuzz test. 20,000+ hostile frames (see
-:mod:`tests.mavlink.fuzz`) hit the API link while the vehicle hovers in OFFBOARD on a
+:mod:`tests.fcu_sim.mavlink.fuzz`) hit the API link while the vehicle hovers in OFFBOARD on a
 valid 20 Hz stream: the process stays alive, heartbeats continue (in OFFBOARD, armed), and
 the true position (world truth over Zenoh, independent of the autopilot's estimate) stays
 within 5 cm of the hover set-point throughout."""
@@ -16,8 +16,8 @@ import pytest
 from learnfly import keys
 from learnfly.payloads import decode
 from learnfly.transport import open_session
-from tests.mavlink.fuzz import Fuzzer
-from tests.mavlink.mav import OFFBOARD, Client, hold_stream, take_off
+from tests.fcu_sim.mavlink.fuzz import Fuzzer
+from tests.fcu_sim.mavlink.mav import OFFBOARD, Client, hold_stream, take_off
 
 INSTANCE = 25
 ZENOH = f"tcp/127.0.0.1:{7900 + INSTANCE}"

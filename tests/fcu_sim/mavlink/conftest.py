@@ -18,7 +18,7 @@ import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 
 
 class FcuSim:

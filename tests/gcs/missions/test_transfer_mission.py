@@ -16,7 +16,7 @@ from gcs.transfer_mission import load_transfer_mission
 from gcs.transfer_runner import transfer_table
 from learnfly.config import ConfigError
 
-MISSION = Path(__file__).resolve().parents[2] / "missions" / "transfer_antx_to_adam0.yaml"
+MISSION = Path(__file__).resolve().parents[3] / "missions" / "transfer_antx_to_adam0.yaml"
 
 
 def _write(tmp_path, mutate, name="bad.yaml"):

@@ -12,7 +12,7 @@ import yaml
 
 from gcs.flightlog import read_iterations
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 INSTANCE = 88
 
 

@@ -11,9 +11,9 @@ import yaml
 from gcs.cli import main as gcs_main
 from gcs.flightlog import read_log
 from gcs.learn import relearn
-from tests.flightlog.schema_check import assert_log_fits
+from tests.gcs.flightlog.schema_check import assert_log_fits
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.mavlink.mav import (
+from tests.fcu_sim.mavlink.mav import (
     HOLD,
     NAN,
     OFFBOARD,

@@ -16,8 +16,8 @@ import pytest
 from learnfly import keys
 from learnfly.payloads import TRUTH, decode
 from learnfly.transport import open_session
-from tests.mavlink.conftest import REPO
-from tests.mavlink.mav import Client
+from tests.fcu_sim.mavlink.conftest import REPO
+from tests.fcu_sim.mavlink.mav import Client
 
 
 def run(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:

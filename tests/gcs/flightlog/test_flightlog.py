@@ -20,7 +20,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from gcs.flightlog import MAX_CHUNK, FlightLog, read_iterations, read_log
 from gcs.flightlog.__main__ import main as cli_main
 from learnfly.records import IterationRecord, SetpointRecord
-from tests.flightlog import synth
+from tests.gcs.flightlog import synth
 
 DURATION = 10.0
 

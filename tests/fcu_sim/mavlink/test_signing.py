@@ -16,7 +16,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
 from fcu_sim.mavlink.signing import timestamp_from_unix  # noqa: E402
-from tests.mavlink.mav import Client  # noqa: E402
+from tests.fcu_sim.mavlink.mav import Client  # noqa: E402
 
 INSTANCE = 31
 GCS_PORT = 14700 + INSTANCE  # not 14550: tests run side by side

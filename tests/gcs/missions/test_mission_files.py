@@ -11,7 +11,7 @@ from gcs.cli import main as gcs_main
 from gcs.mission import load_mission
 from learnfly.config import ConfigError
 
-MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+MISSIONS = Path(__file__).resolve().parents[3] / "missions"
 
 
 @pytest.mark.parametrize("name", ["eight_antx_silc", "eight_antx_kilc", "identify_antx"])

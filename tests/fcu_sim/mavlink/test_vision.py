@@ -16,7 +16,7 @@ from fcu_sim.physics.rotation import quat_to_euler
 from learnfly import keys
 from learnfly.payloads import decode
 from learnfly.transport import open_session
-from tests.mavlink.mav import (
+from tests.fcu_sim.mavlink.mav import (
     NAN,
     Client,
     Streamer,

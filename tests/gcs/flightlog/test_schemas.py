@@ -17,10 +17,10 @@ from gcs.flightlog import schemas as sch
 from gcs.flightlog.__main__ import main as cli_main
 from gcs.flightlog.provenance import ROOT, collect
 from gcs.flightlog.validate import errors
-from tests.flightlog import synth
-from tests.flightlog.schema_check import assert_log_fits
+from tests.gcs.flightlog import synth
+from tests.gcs.flightlog.schema_check import assert_log_fits
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 MISSION = "missions/eight_antx_silc.yaml"
 
 
