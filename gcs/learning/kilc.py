@@ -64,14 +64,14 @@ class KalmanILC:
     model : LiftedModel
     params : KILCParams
     bounds : AccelBounds or None
-    solver : {"active_set", "cvxpy", "osqp"}
+    solver : {"banded", "active_set", "cvxpy", "osqp"}
     covariance : {"auto", "full"}
         ``"full"`` carries N x N covariances per axis (Schoellig et al.); ``"auto"`` uses the
         exact scalar form when every covariance is a multiple of I_N.
     """
 
     def __init__(self, model: LiftedModel, params: KILCParams = KILCParams(),
-                 bounds: AccelBounds | None = None, solver: Solver = "active_set",
+                 bounds: AccelBounds | None = None, solver: Solver = "banded",
                  covariance: Literal["auto", "full"] = "auto") -> None:
         if covariance not in ("auto", "full"):
             raise ValueError(f"covariance = {covariance!r}, must be 'auto' or 'full'")

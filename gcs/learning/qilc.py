@@ -14,23 +14,30 @@ factored once).  Constrained, only when the unconstrained optimum violates a bou
 primal-dual active-set method on the dual (Schur complement ``S = G M^-1 G^T`` precomputed
 once), verified against the KKT conditions; if it cycles, an interior point
 (:mod:`gcs.learning.ipm`) with a polish on its active set; a cvxpy problem (built once, DPP
-Parameters) as the last fallback or on request.  Constraint rows are scaled to integer stencils
+Parameters) as the last fallback or on request.  ``solver="banded"`` (the default) runs the
+same method in O(N) on the banded KKT system of a rational realisation of F
+(:mod:`gcs.learning.banded`, :mod:`gcs.learning.qp_banded`), and falls back to the dense
+active set if F has no low-order realisation.  Constraint rows are scaled to integer stencils
 ``[1, -2, 1]`` and divided by the bound magnitude, so tolerances are relative to the bound.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
 import scipy.linalg as sla
 
+from .banded import rational_realisation
 from .ipm import interior_point
+from .qp_banded import BandedQP, QPResult
 
 __all__ = ["QILCWeights", "AccelBounds", "QILCUpdater", "second_difference", "QPResult"]
 
-Solver = Literal["active_set", "cvxpy", "osqp"]
+Solver = Literal["banded", "active_set", "cvxpy", "osqp"]
+SOLVERS = ("banded", "active_set", "cvxpy", "osqp")
 
 
 def second_difference(N: int, t_ilc: float = 1.0) -> np.ndarray:
@@ -72,18 +79,6 @@ class AccelBounds:
             raise ValueError(f"AccelBounds: low = {self.low} must be < high = {self.high}")
 
 
-@dataclass(frozen=True)
-class QPResult:
-    """Solution of one axis: the input, whether a bound was active, and how it was solved."""
-
-    U: np.ndarray
-    active: bool
-    solver: str
-    iterations: int
-    max_violation: float  # of the scaled constraints (relative to the bound)
-    active_set: tuple[np.ndarray, np.ndarray] | None = None  # (upper, lower) rows at bound
-
-
 class QILCUpdater:
     """Minimiser of eq. (9.6) for one axis, factored once for a fixed F and weights.
 
@@ -95,21 +90,22 @@ class QILCUpdater:
         Sampling time [s] (for Z_u).
     weights : QILCWeights
     bounds : AccelBounds or None
-    solver : {"active_set", "cvxpy", "osqp"}
-        Constrained solver; ``"active_set"`` falls back to cvxpy (CLARABEL) if its KKT check
-        fails.
+    solver : {"banded", "active_set", "cvxpy", "osqp"}
+        Constrained solver; ``"active_set"`` (dense, the reference) falls back to cvxpy
+        (CLARABEL) if its KKT check fails; ``"banded"`` is the same method in O(N) and
+        becomes ``"active_set"`` if F has no rational realisation (``self.banded is None``).
     tol : float
         Feasibility tolerance on the scaled constraints (relative to the bound).
     """
 
     def __init__(self, F: np.ndarray, t_ilc: float, weights: QILCWeights = QILCWeights(),
-                 bounds: AccelBounds | None = None, solver: Solver = "active_set",
+                 bounds: AccelBounds | None = None, solver: Solver = "banded",
                  tol: float = 1e-9) -> None:
         F = np.array(F, dtype=float)
         if F.ndim != 2 or F.shape[0] != F.shape[1]:
             raise ValueError(f"F must be square; got shape {F.shape}")
-        if solver not in ("active_set", "cvxpy", "osqp"):
-            raise ValueError(f"solver = {solver!r}, must be 'active_set', 'cvxpy' or 'osqp'")
+        if solver not in SOLVERS:
+            raise ValueError(f"solver = {solver!r}, must be one of {', '.join(SOLVERS)}")
         self.F = F
         self.N = F.shape[0]
         self.t_ilc = float(t_ilc)
@@ -118,18 +114,43 @@ class QILCUpdater:
         self.solver = solver
         self.tol = tol
         w = weights
-        # M = F^T W_e F + W_u + W_du  (Hessian of eq. 9.6 / 2)
-        self.M = w.W_e * (F.T @ F) + (w.W_u + w.W_du) * np.eye(self.N)
-        self._chol = sla.cho_factor(self.M, lower=False)
+        self._k, self.lo, self.hi = None, 0.0, 0.0
         if bounds is not None:
             scale = max(abs(bounds.low), abs(bounds.high))
             # G U in [lo, hi]: Z_u t^2 (integer stencil) divided by |bound| t^2
-            self.G = second_difference(self.N) / (scale * self.t_ilc**2)
+            self._k = 1.0 / (scale * self.t_ilc**2)
             self.lo = bounds.low / scale
             self.hi = bounds.high / scale
         self._W = None  # M^-1 G^T
         self._S = None  # G M^-1 G^T
         self._cvx = None
+        self.banded: BandedQP | None = None
+        if solver == "banded":
+            h = F[:, 0]
+            toeplitz = np.array_equal(F, sla.toeplitz(h, np.zeros_like(h)))
+            rat = rational_realisation(h) if toeplitz and self.N >= 8 else None
+            if rat is None:
+                self.solver = "active_set"
+            else:
+                self.banded = BandedQP(rat, self.N, w.W_e, w.W_u + w.W_du, w.W_du, self._k,
+                                       self.lo, self.hi, tol)
+
+    @cached_property
+    def M(self) -> np.ndarray:
+        """``F^T W_e F + W_u + W_du`` (Hessian of eq. 9.6 / 2), dense, built on first use."""
+        w = self.weights
+        return w.W_e * (self.F.T @ self.F) + (w.W_u + w.W_du) * np.eye(self.N)
+
+    @cached_property
+    def _chol(self):
+        return sla.cho_factor(self.M, lower=False)
+
+    @cached_property
+    def G(self) -> np.ndarray:
+        """Scaled second difference (dense), built on first use."""
+        if self._k is None:
+            raise AttributeError("G: the updater has no bounds")
+        return second_difference(self.N) * self._k
 
     # ---------------------------------------------------------------- unconstrained
     def rhs(self, U_j: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -165,6 +186,8 @@ class QILCUpdater:
         """
         U_j = np.asarray(U_j, dtype=float)
         target = np.asarray(target, dtype=float)
+        if self.banded is not None:
+            return self.banded.solve(U_j, target, warm)
         U0 = self.unconstrained(U_j, target)
         v0 = self.violation(U0)
         if self.bounds is None or v0 <= self.tol:
@@ -316,7 +339,7 @@ class LiftedQILC:
     """
 
     def __init__(self, model, weights: QILCWeights = QILCWeights(),
-                 bounds: AccelBounds | None = None, solver: Solver = "active_set") -> None:
+                 bounds: AccelBounds | None = None, solver: Solver = "banded") -> None:
         self.model = model
         self.axes = []
         # warm-start active sets per axis (hints only; never change the optimum)

@@ -59,7 +59,7 @@ class SmootherILC:
     params : SILCParams
     bounds : AccelBounds or None
         Input-acceleration bounds eq. (9.7), the same for every axis.
-    solver : {"active_set", "cvxpy", "osqp"}
+    solver : {"banded", "active_set", "cvxpy", "osqp"}
         Used only when a bound is active.
 
     Examples
@@ -70,7 +70,7 @@ class SmootherILC:
     """
 
     def __init__(self, model: LiftedModel, params: SILCParams = SILCParams(),
-                 bounds: AccelBounds | None = None, solver: Solver = "active_set") -> None:
+                 bounds: AccelBounds | None = None, solver: Solver = "banded") -> None:
         self.model = model
         self.params = params
         if params.d0 not in ("zero", "first_residual"):
