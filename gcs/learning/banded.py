@@ -95,7 +95,7 @@ class BandedKKT:
         self.rat, self.N, self.W_e, self.c, self.k = rat, N, W_e, c, k
         self.stencil = k * np.array([1.0, -2.0, 1.0])
         r = max(rat.order, 2)
-        self.kl = self.ku = 4 * r + 3  # band half-widths of the interleaved unknowns
+        self.kl = self.ku = 4 * r + 2  # band half-widths of the interleaved unknowns
         n = 4 * N
         rows, cols, vals = [], [], []
 
@@ -155,31 +155,21 @@ class BandedKKT:
         """
         N, n, s = self.N, self.n, self.stencil
         ab = self._base.copy()
-        kl, ku = self.kl, self.ku
+        d0 = self.kl + self.ku  # band row of the diagonal: A[i, j] -> ab[d0 + i - j, j]
         m = N - 2
-        i = np.arange(m)
-        rows, cols, vals = [], [], []
-        if w is not None:  # G^T W G: pentadiagonal in u
+        if w is not None:  # G^T W G, pentadiagonal in u: A[4(i+p), 4(i+q)] += s_p s_q w_i
             for p in range(3):
                 for q in range(3):
-                    rows.append(4 * (i + p))
-                    cols.append(4 * (i + q))
-                    vals.append(s[p] * s[q] * w)
+                    ab[d0 + 4 * (p - q), 4 * q:4 * (m + q):4] += s[p] * s[q] * w
         A = np.zeros(N, dtype=bool)
         if up is not None:
             A[:m] = up | dn
         ia = np.flatnonzero(A)
-        for p in range(3):  # active rows: G_k u = b_k and G_k^T mu_k
-            rows += [4 * ia + 3, 4 * (ia + p)]
-            cols += [4 * (ia + p), 4 * ia + 3]
-            vals += [np.full(ia.size, s[p])] * 2
-        ii = np.flatnonzero(~A)  # inactive: mu_k = 0
-        rows.append(4 * ii + 3)
-        cols.append(4 * ii + 3)
-        vals.append(np.ones(ii.size))
-        rows, cols = np.concatenate(rows), np.concatenate(cols)
-        np.add.at(ab, (kl + ku + rows - cols, cols), np.concatenate(vals))
-        lu, piv, info = lapack.dgbtrf(ab, kl, ku)
+        for p in range(3):  # active rows: G_k u = b_k (row 4k+3) and G_k^T mu_k (column)
+            ab[d0 + 3 - 4 * p, 4 * (ia + p)] = s[p]
+            ab[d0 - 3 + 4 * p, 4 * ia + 3] = s[p]
+        ab[d0, 4 * np.flatnonzero(~A) + 3] = 1.0  # inactive: mu_k = 0
+        lu, piv, info = lapack.dgbtrf(ab, self.kl, self.ku, overwrite_ab=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"banded KKT singular (dgbtrf info = {info})")
 
@@ -188,7 +178,7 @@ class BandedKKT:
             rhs[0::4] = q
             if b_A is not None:
                 rhs[4 * ia + 3] = b_A[ia]
-            x, inf = lapack.dgbtrs(lu, kl, ku, rhs, piv)
+            x, inf = lapack.dgbtrs(lu, self.kl, self.ku, rhs, piv, overwrite_b=1)
             if inf != 0:
                 raise np.linalg.LinAlgError(f"dgbtrs info = {inf}")
             return x[0::4], x[3::4][:m]
