@@ -7,7 +7,8 @@ Model: eq. (9.12) with its 0.25 s delay at t_ILC = 0.05 s; Y_d the eight-shape e
 Times are medians of ``--repeats`` calls of ``SmootherILC.update`` after construction
 (construction, i.e. factorisations and the Schur complement of the active-set method, and
 the first update are reported together as ``setup_s``).
-``update_s`` is a cold update (no remembered active set), ``warm_update_s`` one that starts
+``update_s`` is a cold update (no remembered active set; ``update_cpu_s`` its process CPU
+time, the figure to trust on a loaded machine), ``warm_update_s`` one that starts
 from the previous update's active set (what consecutive ILC iterations do).
 ``banded`` is the default O(N) solver (:mod:`gcs.learning.qp_banded`), ``active_set`` the
 dense reference (run up to ``--dense-max-n``); ``max|dU|`` is the largest difference of the
@@ -59,12 +60,13 @@ def time_update(N: int, n_axes: int, bounds, solver: str, repeats: int) -> dict:
     ilc = SmootherILC(model, bounds=bounds, solver=solver)
     step = ilc.update(U, Y, Yd)  # first call: builds cvxpy problem / Schur complement
     setup = time.perf_counter() - t0
-    cold, warm = [], []
+    cold, warm, cpu = [], [], []
     for _ in range(repeats):
         ilc.qilc.forget_warm_start()  # cold: no active set from a previous update
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         step = ilc.update(U, Y, Yd)
         cold.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
         t0 = time.perf_counter()
         step = ilc.update(U, Y, Yd)  # warm: previous active set as the start
         warm.append(time.perf_counter() - t0)
@@ -78,6 +80,7 @@ def time_update(N: int, n_axes: int, bounds, solver: str, repeats: int) -> dict:
                 np.sum(np.abs(np.diff(U_next[a], 2)) >= 0.999 * a_max * 0.05**2)
                 for a in range(n_axes))),
             "update_s": float(np.median(cold)), "warm_update_s": float(np.median(warm)),
+            "update_cpu_s": float(np.median(cpu)),
             "setup_s": setup, "max_violation": viol, "U_next": U_next}
 
 
@@ -103,7 +106,7 @@ def main(argv: list[str] | None = None) -> dict:
     args = ap.parse_args(argv)
     rows = []
     print(f"{'N':>5} {'axes':>4} {'a_max':>5} {'mode':>14} {'active':>6} {'#bound':>6} "
-          f"{'update [s]':>11} {'warm [s]':>9} {'setup [s]':>10} {'viol':>8} "
+          f"{'update [s]':>11} {'cpu [s]':>8} {'warm [s]':>9} {'setup [s]':>10} {'viol':>8} "
           f"{'max|dU|':>8}  solvers")
     for N in args.sizes:
         for n_axes in args.axes:
@@ -130,11 +133,12 @@ def main(argv: list[str] | None = None) -> dict:
                 du = "-" if r["max_dU"] is None else f"{r['max_dU']:.1e}"
                 print(f"{N:>5} {n_axes:>4} {a_txt:>5} {r['mode']:>14} {r['active']!s:>6} "
                       f"{r['n_active']:>6} "
-                      f"{r['update_s']:11.4f} {r['warm_update_s']:9.4f} {r['setup_s']:10.3f} "
+                      f"{r['update_s']:11.4f} {r['update_cpu_s']:8.4f} {r['warm_update_s']:9.4f} "
+                      f"{r['setup_s']:10.3f} "
                       f"{r['max_violation']:8.1e} {du:>8}  "
                       f"{','.join(r['solvers'])}", flush=True)
     fits = {}
-    print("\nfitted exponent p of update time ~ N^p (cold / warm):")
+    print("\nfitted exponent p of update time ~ N^p (cold wall / cold CPU / warm wall):")
     for n_axes in args.axes:
         for a in [None, *args.accel]:
             for mode in ("banded", "active_set", "unconstrained"):
@@ -143,8 +147,10 @@ def main(argv: list[str] | None = None) -> dict:
                 if len(sel) < 2:
                     continue
                 k = f"{mode} axes={n_axes} a_max={a} N={sel[0]['N']}-{sel[-1]['N']}"
-                fits[k] = {"cold": exponent(sel), "warm": exponent(sel, "warm_update_s")}
-                print(f"  {k}: {fits[k]['cold']:.2f} / {fits[k]['warm']:.2f}")
+                fits[k] = {"cold": exponent(sel), "cold_cpu": exponent(sel, "update_cpu_s"),
+                           "warm": exponent(sel, "warm_update_s")}
+                print(f"  {k}: {fits[k]['cold']:.2f} / {fits[k]['cold_cpu']:.2f} / "
+                      f"{fits[k]['warm']:.2f}")
     du = [r["max_dU"] for r in rows if r["max_dU"] is not None]
     if du:
         print(f"max |dU| banded vs dense over all cases: {max(du):.1e} m")
