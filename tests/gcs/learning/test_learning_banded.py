@@ -23,6 +23,7 @@ from gcs.learning import (
     SILCParams,
     SmootherILC,
     lift_continuous,
+    lift_discrete,
     second_difference,
 )
 from gcs.learning.banded import BandedKKT, rational_realisation
@@ -156,3 +157,26 @@ def test_constrained_flight_replays_on_the_dense_reference(tmp_path: Path):
         n_active += s.constrained
         assert np.max(np.abs(np.asarray(r.U_next) - s.U_next)) <= 1e-8
     assert n_active >= 1  # the bound was active: the constrained path was flown
+
+
+def test_identified_fourth_order_model_is_realised_and_solved_alike():
+    """An identified-style discrete model (4 states, 3-sample input delay, lift_discrete):
+    realised at order 4, constrained U_{j+1} equal to the dense reference to 1e-8 m."""
+    rng = np.random.default_rng(5)
+    poles = [0.9 + 0.1j, 0.9 - 0.1j, 0.7, 0.5]
+    A = np.zeros((4, 4))  # companion form
+    A[0] = -np.real(np.poly(poles))[1:]
+    A[1:, :3] = np.eye(3)
+    B = np.array([[1.0], [0], [0], [0]])
+    C = rng.uniform(0.02, 0.05, (1, 4))
+    model = lift_discrete(A, B, C, [[0.0]], 0.05, 300, delay_steps=3, n_axes=2)
+    rat = rational_realisation(model.markov[0])
+    assert rat is not None and rat.order == 4
+    t = model.output_times()
+    Yd = np.column_stack([0.5 * np.sin(np.pi * t), np.cos(0.5 * np.pi * t)])
+    Y = model.apply(Yd) + 0.05 * np.column_stack([np.sin(0.7 * t), np.cos(0.3 * t)])
+    bounds = AccelBounds(-3.0, 3.0)
+    ref = SmootherILC(model, bounds=bounds, solver="active_set").update(Yd, Y, Yd)
+    new = SmootherILC(model, bounds=bounds).update(Yd, Y, Yd)
+    assert new.constrained and all(s.startswith("banded") for s in new.solvers)
+    assert np.max(np.abs(new.U_next - ref.U_next)) <= 1e-8
