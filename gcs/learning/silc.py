@@ -14,7 +14,7 @@ import numpy as np
 
 from .lifted import LiftedModel, as_axes, from_axes
 from .qilc import AccelBounds, ILCStep, LiftedQILC, QILCWeights, Solver
-from .smoother import smoother_operator
+from .smoother import rts_random_walk
 
 __all__ = ["SILCParams", "SmootherILC"]
 
@@ -75,8 +75,6 @@ class SmootherILC:
         self.params = params
         if params.d0 not in ("zero", "first_residual"):
             raise ValueError(f"SILCParams.d0 = {params.d0!r}, must be 'zero' or 'first_residual'")
-        self._S, self._s0 = smoother_operator(model.n_samples, params.P0, params.Q, params.R,
-                                              form=params.form, first_prior=params.first_prior)
         self.qilc = LiftedQILC(model, params.weights, bounds, solver)
 
     def estimate(self, U_j: np.ndarray, Y_j: np.ndarray) -> np.ndarray:
@@ -88,8 +86,12 @@ class SmootherILC:
 
     def _estimate(self, U: np.ndarray, Y: np.ndarray) -> np.ndarray:
         r = Y - np.stack([ax.F @ U[a] for a, ax in enumerate(self.qilc.axes)])  # y - F(q) u_j
-        d0 = r[:, 0] if self.params.d0 == "first_residual" else np.zeros(r.shape[0])
-        return (self._S @ r.T + np.outer(self._s0, d0)).T  # RTS smoother as a linear map
+        p = self.params
+        d0 = r[:, 0] if p.d0 == "first_residual" else np.zeros(r.shape[0])
+        # the RTS recursion on every axis at once: O(N), the same numbers as the linear map
+        # smoother_operator() builds (O(N^2) to build and apply) to rounding
+        return rts_random_walk(r.T, p.P0, p.Q, p.R, d0, form=p.form,
+                               first_prior=p.first_prior).d_hat.T
 
     def update(self, U_j: np.ndarray, Y_j: np.ndarray, Y_d: np.ndarray) -> ILCStep:
         """One S-ILC iteration: smoother, eq. (9.5), Q-ILC eq. (9.6)-(9.9).

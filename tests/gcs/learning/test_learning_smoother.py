@@ -89,3 +89,22 @@ def test_printed_form_ignores_last_sample_and_lags():
     tb = rts_random_walk(ramp, P0, Q, R, form="textbook").d_hat
     pr = rts_random_walk(ramp, P0, Q, R, form="printed").d_hat
     assert np.median(tb[5:-5] - pr[5:-5]) == pytest.approx(1.0, abs=0.15)
+
+
+@pytest.mark.parametrize("form, d0", [("textbook", "zero"), ("printed", "first_residual")])
+def test_silc_estimate_is_the_smoother_operator(form, d0):
+    """S-ILC runs the O(N) recursion on both axes; it equals the linear map d = S r + s0 d0
+    (which costs O(N^2) to build: 1.7 s at N = 3,200) to rounding, and stores no N x N."""
+    from gcs.learning import SILCParams, SmootherILC, lift_continuous
+
+    N = 150
+    model = lift_continuous(([1.0], [1.0, 1.0]), 0.05, N, n_axes=2)
+    p = SILCParams(form=form, d0=d0)
+    ilc = SmootherILC(model, p)
+    rng = np.random.default_rng(2)
+    U, Y = rng.standard_normal((N, 2)), rng.standard_normal((N, 2))
+    S, s0 = smoother_operator(N, p.P0, p.Q, p.R, form=form)
+    r = Y - model.apply(U)
+    d_0 = r[0] if d0 == "first_residual" else np.zeros(2)
+    np.testing.assert_allclose(ilc.estimate(U, Y), S @ r + np.outer(s0, d_0), atol=1e-12)
+    assert not any(isinstance(v, np.ndarray) and v.size >= N * N for v in vars(ilc).values())
