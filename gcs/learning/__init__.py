@@ -3,6 +3,8 @@
 * :mod:`.lifted` -- lifted models ``Y = F U + D`` with delay and relative-degree shift.
 * :mod:`.smoother` -- RTS smoother of the random-walk disturbance (Algorithm 3).
 * :mod:`.qilc` -- Q-ILC input update eq. (9.6) with acceleration bounds eq. (9.7)-(9.9).
+* :mod:`.banded`, :mod:`.qp_banded` -- its O(N) solver (rational realisation of F, banded
+  KKT); :mod:`.ipm` the interior point both solvers share.
 * :mod:`.silc` -- smoother-based ILC (S-ILC).
 * :mod:`.kilc` -- Kalman-filter ILC baseline (K-ILC, Schoellig et al.).
 * :mod:`.sysid` -- closed-loop identification (subspace, with delay estimation).
