@@ -56,6 +56,11 @@ def _interval(s: Section, key: str) -> tuple[float, float]:
     return lo, hi
 
 
+def available_arenas() -> list[str]:
+    """The arena names of ``gcs/arenas/*.yaml``."""
+    return sorted(f.stem for f in ARENA_DIR.glob("*.yaml"))
+
+
 def load_arena(name_or_path: str = "flyart") -> Arena:
     path = Path(name_or_path)
     if not path.suffix:

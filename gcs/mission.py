@@ -8,18 +8,21 @@ its parameters, the settle rule before each trial (Remark 54), safety limits and
 from __future__ import annotations
 
 import csv
+import io
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-from gcs.arena import Arena, load_arena
+from gcs.arena import Arena, available_arenas, load_arena
 from gcs.learning.factory import ALGORITHMS
-from learnfly.config import ConfigError, Section, load_yaml
+from learnfly.commands import MAX_TABLE_ROWS
+from learnfly.config import NAME_PATTERN, ConfigError, Section, load_yaml, raise_all, read_text
 from learnfly.trajectory import EightShape
-from learnfly.vehicle import available_vehicles
+from learnfly.vehicle import available_vehicles, load_description
 
 CONTROLLERS = ("px4", "mrac", "mrac-hedging", "l1")
 MODEL_SOURCES = ("thesis", "identified")
@@ -108,23 +111,40 @@ def _trajectory(s: Section, base: Path) -> Trajectory:
     name = s.text("file")
     s.finish()
     path = (base / name) if not Path(name).is_absolute() else Path(name)
-    if not path.is_file():
-        raise s.error("file", f"= {name!r}: file not found ({path})")
-    rows = []
-    with open(path, newline="") as f:
-        for i, row in enumerate(csv.reader(f)):
+    data = read_table(path, name, s)
+    return Trajectory("table", None, data[:, 0] - data[0, 0], data[:, 1:3], altitude)
+
+
+def read_table(path: Path, name: str, s: Section) -> np.ndarray:
+    """The ``(n, 3)`` rows ``t, north, east`` of a CSV table: text, at most 1 MiB and
+    :data:`MAX_TABLE_ROWS` rows of exactly three finite numbers, a header line allowed,
+    t increasing; :class:`ConfigError` on ``trajectory.file`` otherwise."""
+    try:
+        text = read_text(path, "file")
+    except ConfigError as exc:
+        raise s.error("file", f"= {name[:80]!r}: {str(exc).removeprefix(f'{path}: ')} ({path})"
+                      ) from exc
+    rows: list[list[float]] = []
+    try:
+        for i, row in enumerate(csv.reader(io.StringIO(text))):
             if not row or row[0].strip().startswith("#") or (i == 0 and not _is_number(row[0])):
                 continue
-            try:
-                rows.append([float(v) for v in row[:3]])
-            except ValueError as exc:
-                raise s.error("file", f"{path}: line {i + 1} is not 't, north, east' numbers"
-                              ) from exc
-    data = np.array(rows)
-    if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != 3 or \
-            not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0):
+            values = [float(v) for v in row] if len(row) == 3 else []
+            if len(values) != 3 or not all(math.isfinite(v) for v in values):
+                raise s.error("file", f"{path}: line {i + 1} = {','.join(row)[:60]!r} is not "
+                                      "three finite numbers 't, north, east'")
+            if len(rows) >= MAX_TABLE_ROWS:
+                raise s.error("file", f"{path}: more than {MAX_TABLE_ROWS} rows")
+            rows.append(values)
+    except (csv.Error, ValueError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise s.error("file", f"{path}: line {i + 1} is not 't, north, east' numbers ({exc})"
+                      ) from exc
+    data = np.array(rows).reshape(-1, 3)
+    if data.shape[0] < 2 or np.any(np.diff(data[:, 0]) <= 0):
         raise s.error("file", f"{path}: needs >= 2 rows 't, north, east' with increasing t")
-    return Trajectory("table", None, data[:, 0] - data[0, 0], data[:, 1:3], altitude)
+    return data
 
 
 def _is_number(text: str) -> bool:
@@ -145,7 +165,7 @@ def parse_learning(ls: Section, iterations: int | None = None, algorithm: str | 
     """
     algorithm = ls.text("algorithm", algorithm if algorithm else ..., choices=algorithms)
     if iterations is None:
-        iterations = ls.integer("iterations", 3, min=0, max=100)
+        iterations = ls.integer("iterations", 3, min=1, max=100)
     t_ilc = ls.number("t_ilc", 0.05, min=0.005, max=0.5)
     w = ls.section("weights", {})
     W_e, W_du, W_u = (w.number("W_e", 1.0, min=0.0), w.number("W_du", 0.01, min=0.0),
@@ -194,29 +214,88 @@ def parse_run_fields(s: Section, altitude: float) -> RunFields:
     sf.finish()
     lg = s.section("logging", {})
     log_dir = lg.text("dir", "runs")
+    if not log_dir.strip():
+        log_dir = lg._bad("dir", "is empty, must be a directory", "runs")
     lg.finish()
     return RunFields(*settle, *safety, log_dir, s.integer("seed", 0, min=0))
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Load and validate a mission file; raise :class:`ConfigError` naming the field."""
-    path = Path(path)
-    s = Section(load_yaml(path), str(path))
-    name = s.text("mission", path.stem)
-    vehicle = s.text("vehicle", choices=available_vehicles())
+def safe_stem(path: Path) -> str:
+    """The file's stem as a safe name (the default of ``mission``)."""
+    stem = re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)[:64] or "mission"
+    return stem if stem[0].isalnum() else f"m{stem[:63]}"
+
+
+def load_profile(s: Section, vehicle: str | None) -> str | None:
+    """``profile``: none, or a profile the vehicle file has."""
     profile = s.raw("profile", None)
-    if profile is not None and not isinstance(profile, str):
-        raise s.error("profile", f"= {profile!r}, must be a profile name")
-    try:
-        arena = load_arena(s.text("arena", "flyart"))
-    except ConfigError as exc:
-        raise s.error("arena", f"could not be loaded: {exc}") from exc
-    trajectory = _trajectory(s.section("trajectory"), path.parent)
+    if profile is None:
+        return None
+    if not isinstance(profile, str) or not NAME_PATTERN.fullmatch(profile):
+        raise s.error("profile", f"= {str(profile)[:80]!r}, must be a profile name")
+    if vehicle is not None:
+        try:
+            load_description(vehicle, profile)
+        except ConfigError as exc:
+            raise s.error("profile", f"= {profile!r}: {exc}") from exc
+    return profile
+
+
+def check_sizes(source: str, trajectory: Trajectory, learning: Learning) -> None:
+    """The set-point table and the lifted model fit (checked at load, not after take-off)."""
+    n = int(round(trajectory.duration / learning.t_ilc)) + 1
+    if n > MAX_TABLE_ROWS:
+        raise ConfigError(source, "learning.t_ilc", f"= {learning.t_ilc:g} s gives a table of {n} "
+                          f"rows for {trajectory.duration:.1f} s, more than {MAX_TABLE_ROWS}")
+    need = lifted_bytes(n)
+    if learning.algorithm != "none" and need > MAX_LIFTED_BYTES:
+        raise ConfigError(
+            source, "learning.t_ilc",
+            f"= {learning.t_ilc:g} s over {trajectory.duration:.1f} s gives N = {n} samples: the "
+            f"lifted model needs ~{need / 2**30:.1f} GiB, more than {MAX_LIFTED_BYTES / 2**30:g} "
+            f"GiB (N <= {MAX_LIFTED_SAMPLES}); raise t_ilc or shorten the trajectory")
+
+
+def lifted_bytes(n: int, n_axes: int = 2) -> int:
+    """Memory of the lifted problem: about eight dense (n_axes N)² float64 matrices
+    (F, the smoother's and Q-ILC's, eqs. 9.4-9.6)."""
+    return 8 * (n_axes * n) ** 2 * 8
+
+
+MAX_LIFTED_BYTES = 1 << 30
+MAX_LIFTED_SAMPLES = 2896  # lifted_bytes(2896) <= 1 GiB
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Load and validate a mission file; raise :class:`ConfigError` naming the field (every
+    error of the file at once: :class:`learnfly.config.MultiConfigError`)."""
+    path = Path(path)
+    errors: list[ConfigError] = []
+    s = Section(load_yaml(path), str(path), errors=errors)
+    name = s.name("mission", safe_stem(path))
+    vehicle = profile = arena = trajectory = learning = None
+    with s.collect():
+        vehicle = s.text("vehicle", choices=available_vehicles())
+    with s.collect():
+        profile = load_profile(s, vehicle)
+    with s.collect():
+        arena_name = s.text("arena", "flyart", choices=available_arenas())
+        try:
+            arena = load_arena(arena_name)
+        except ConfigError as exc:
+            raise s.error("arena", f"could not be loaded: {exc}") from exc
+    with s.collect():
+        trajectory = _trajectory(s.section("trajectory"), path.parent)
     controller = s.text("controller", "px4", choices=CONTROLLERS)
-    learning = parse_learning(s.section("learning"))
+    with s.collect():
+        learning = parse_learning(s.section("learning"))
     between = s.text("between_iterations", "hover", choices=BETWEEN)
-    rf = parse_run_fields(s, trajectory.altitude)
+    rf = parse_run_fields(s, trajectory.altitude if trajectory else 2.0)
     s.finish()
+    if trajectory is not None and learning is not None:
+        with s.collect():
+            check_sizes(s.source, trajectory, learning)
+    raise_all(s.source, errors)
     mission = Mission(name, str(path), vehicle, profile, arena, trajectory, controller,
                       learning, rf.settle_tolerance, rf.settle_hold, rf.settle_timeout, between,
                       rf.speed_limit, rf.margin, rf.takeoff_altitude, rf.log_dir, rf.seed)

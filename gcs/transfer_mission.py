@@ -26,7 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from gcs.arena import load_arena
+from gcs.arena import available_arenas, load_arena
 from gcs.mission import (
     CONTROLLERS,
     Learning,
@@ -35,6 +35,7 @@ from gcs.mission import (
     _trajectory,
     parse_learning,
     parse_run_fields,
+    safe_stem,
 )
 from gcs.transfer import Plant
 from learnfly.config import ConfigError, Section, load_yaml
@@ -123,9 +124,9 @@ def load_transfer_mission(path: str | Path) -> TransferMission:
     """Load and validate a transfer mission; raise :class:`ConfigError` naming the field."""
     path = Path(path)
     s = Section(load_yaml(path), str(path))
-    name = s.text("mission", path.stem)
+    name = s.name("mission", safe_stem(path))
     try:
-        arena = load_arena(s.text("arena", "flyart"))
+        arena = load_arena(s.text("arena", "flyart", choices=available_arenas()))
     except ConfigError as exc:
         raise s.error("arena", f"could not be loaded: {exc}") from exc
     trajectory = _trajectory(s.section("trajectory"), path.parent)
