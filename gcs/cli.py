@@ -56,13 +56,15 @@ def _mocap(args: argparse.Namespace) -> int:
 
 def _learn(args: argparse.Namespace) -> int:
     from gcs.flightlog import LogError
-    from gcs.learn import relearn
+    from gcs.learn import relearn, truncation_note
 
     try:
-        rows = relearn(args.log)
+        rows, note = relearn(args.log), truncation_note(args.log)
     except LogError as exc:
         print(f"gcs learn: {exc}", file=sys.stderr)
         return 2
+    if note:
+        print(f"gcs learn: warning: {note}", file=sys.stderr)
     for r in rows:
         print(f"j = {r.j}: recomputed U_{r.j + 1} from the log; max |difference| to the flown "
               f"set-points = {r.max_abs_diff:.3e} m")

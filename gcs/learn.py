@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gcs.flightlog import LogError, iteration_records
+from gcs.flightlog import LogError, iteration_records, read_run_log
+from gcs.flightlog.schemas import ITERATION_TOPIC
 from gcs.learning import LiftedModel
 from gcs.learning.factory import Learner, build_learner
 from learnfly.records import IterationRecord
@@ -33,13 +34,13 @@ class Relearned:
 
 def learner_from_record(rec: IterationRecord) -> Learner:
     """The learner the runner used, from a ``stop`` record's model and parameters."""
-    model = LiftedModel(rec.markov, rec.t_ilc, rec.shift, rec.delay_steps)
     try:
+        model = LiftedModel(rec.markov, rec.t_ilc, rec.shift, rec.delay_steps)
         learner = build_learner(rec.algorithm, model, rec.params)
     except KeyError as exc:
         raise LogError(f"/iteration record of trial j = {rec.j}: field 'params' lacks "
                        f"{exc.args[0]!r}") from None
-    except ValueError as exc:
+    except (ValueError, TypeError, ArithmeticError) as exc:
         raise LogError(f"/iteration record of trial j = {rec.j}: {exc}") from None
     if learner is None:
         raise LogError("iteration records of algorithm 'none': nothing to learn")
@@ -49,15 +50,29 @@ def learner_from_record(rec: IterationRecord) -> Learner:
 def trials(path: str | Path) -> list[IterationRecord]:
     """The ``stop`` records of a run's trials, in trial order (one learning mission, or
     every case of a transfer mission, each case in order)."""
-    recs = [r for r in iteration_records(path) if r.phase == "stop"]
+    return load_trials(path)[0]
+
+
+def truncation_note(path: str | Path) -> str | None:
+    """``"<path>: truncated at t = ... s (sim time) ..."`` for a cut log, else None."""
+    return read_run_log(path, topics={ITERATION_TOPIC}).truncation()
+
+
+def load_trials(path: str | Path) -> tuple[list[IterationRecord], str | None]:
+    """:func:`trials` and the log's :meth:`~gcs.flightlog.LogData.truncation` note (the
+    trials of a cut log are those whose ``stop`` record is complete)."""
+    log = read_run_log(path, topics={ITERATION_TOPIC})
+    recs = [r for r in iteration_records(path, log) if r.phase == "stop"]
     bare = [r.j for r in recs if not r.has_learning]
     if bare and len(bare) < len(recs):
         raise LogError(f"{path}: the stop records of trials j = {bare} have no learning "
                        f"data (field 'U_j' is missing) while the others have")
     recs = [r for r in recs if r.has_learning]
     if not recs:
-        raise LogError(f"{path}: no iteration records (was the run logged by gcs fly?)")
-    return sorted(recs, key=lambda r: (str(r.tags.get("case", "")), r.j))
+        raise LogError(f"{path}: no iteration records of a complete trial (was the run "
+                       f"logged by gcs fly?"
+                       f"{' ' + log.truncation() if not log.complete else ''})")
+    return sorted(recs, key=lambda r: (str(r.tags.get("case", "")), r.j)), log.truncation()
 
 
 def stop_records(path: str | Path) -> list[dict]:
@@ -94,7 +109,11 @@ def relearn(path: str | Path) -> list[Relearned]:
         for rec in recs:
             if rec.last:
                 break
-            step = learner.update(rec.U_j, rec.Y_j, rec.Y_d)
+            try:
+                step = learner.update(rec.U_j, rec.Y_j, rec.Y_d)
+            except (ValueError, TypeError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                raise LogError(f"/iteration record of trial j = {rec.j}: the update fails on "
+                               f"its data: {' '.join(str(exc).split())[:160]}") from None
             U = np.asarray(step.U_next)
             if U.shape != rec.U_next.shape:
                 raise LogError(f"/iteration record of trial j = {rec.j}: field 'U_next' has "

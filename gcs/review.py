@@ -17,7 +17,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from gcs.learn import trials  # noqa: E402
+from gcs.flightlog import LogError  # noqa: E402
+from gcs.learn import load_trials  # noqa: E402
 from gcs.learning import relative_indicators  # noqa: E402
 from learnfly.records import IterationRecord  # noqa: E402
 
@@ -104,11 +105,19 @@ def plots(records: list[IterationRecord], out_dir: Path) -> list[Path]:
 def review(path: str | Path, out_dir: str | Path | None = None) -> tuple[str, Path]:
     """Print-ready table and the path of the written report."""
     path = Path(path)
-    records = trials(path)
+    records, truncated = load_trials(path)
+    shape = records[0].Y_d.shape
+    for r in records:
+        if r.Y_d.shape != shape or r.t_ilc != records[0].t_ilc:
+            raise LogError(f"{path}: /iteration record of trial j = {r.j}: Y_d {r.Y_d.shape} "
+                           f"at t_ilc = {r.t_ilc:g} s, trial j = {records[0].j} has {shape} at "
+                           f"{records[0].t_ilc:g} s (one reference per run)")
     first = records[0]
     out = Path(out_dir) if out_dir else path.parent
     rows = table(records)
     text = format_table(rows, first.algorithm)
+    if truncated:
+        text = f"warning: {truncated}; reviewing the {len(records)} complete trial(s)\n{text}"
     pngs = plots(records, out)
     report = out / "report.md"
     lines = [f"# Learning run `{first.mission or path.stem}`", "",

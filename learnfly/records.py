@@ -142,28 +142,58 @@ class IterationRecord:
             raise RecordError(f"field 'phase' = {phase!r:.40}, must be 'start' or 'stop'")
         known = {"t", "j", "phase", *IterationRecord.LEARNING}
         tags = {k: v for k, v in d.items() if k not in known}
-        base = dict(t=_num(d, "t"), j=_int(d, "j"), phase=phase, tags=tags)
+        for k, v in tags.items():
+            if not isinstance(k, str) or len(k) > 64 or not (
+                    v is None or isinstance(v, bool | int | float)
+                    or isinstance(v, str) and len(v) <= 256):
+                raise RecordError(f"tag {str(k)[:40]!r} = {v!r:.40}: a tag must be a name "
+                                  "with a number, a text (<= 256) or null")
+        j = _int(d, "j")
+        if not 0 <= j <= 100_000:
+            raise RecordError(f"field 'j' = {j}, must be a trial index in [0, 100000]")
+        base = dict(t=_num(d, "t"), j=j, phase=phase, tags=tags)
         if phase != "stop" or "U_j" not in d:
             return IterationRecord(**base)
         params = d.get("params", {})
-        if not isinstance(params, Mapping):
-            raise RecordError("field 'params' must be an object")
+        if not isinstance(params, Mapping) or len(params) > 64 or not all(
+                isinstance(k, str) and (v is None or isinstance(v, str) and len(v) <= 64 or
+                                        isinstance(v, int | float) and not isinstance(v, bool)
+                                        and math.isfinite(v)) for k, v in params.items()):
+            raise RecordError("field 'params' must be an object of names with finite numbers, "
+                              "short texts or null")
         markov = _array(d, "markov", table=False)
+        if markov.ndim not in (1, 2) or markov.shape[-1] > MAX_SAMPLES:
+            raise RecordError(f"field 'markov' has shape {markov.shape}, must be (n,) or "
+                              f"(axes, n) with n <= {MAX_SAMPLES}")
         U_j, Y_j, Y_d = (_array(d, k) for k in ("U_j", "Y_j", "Y_d"))
         if not U_j.shape == Y_j.shape == Y_d.shape:
             raise RecordError(f"U_j {U_j.shape}, Y_j {Y_j.shape} and Y_d {Y_d.shape} must "
                               "have one shape")
         algorithm = d.get("algorithm")
-        if not isinstance(algorithm, str):
+        if not isinstance(algorithm, str) or not 0 < len(algorithm) <= 32:
             raise RecordError(f"field 'algorithm' = {algorithm!r:.40}, must be a name")
+        U_next = _array(d, "U_next")
+        if U_next.shape != U_j.shape:
+            raise RecordError(f"field 'U_next' has shape {U_next.shape}, U_j {U_j.shape}")
+        t_ilc = _num(d, "t_ilc")
+        if not 1e-3 <= t_ilc <= 1.0:
+            raise RecordError(f"field 't_ilc' = {t_ilc:g}, must be in [0.001, 1] s")
+        shift, delay_steps = _int(d, "shift", 0), _int(d, "delay_steps", 0)
+        if not (0 <= shift <= 1000 and 0 <= delay_steps <= 1000):
+            raise RecordError(f"fields 'shift' = {shift}, 'delay_steps' = {delay_steps}, "
+                              "must be in [0, 1000]")
+        e_pos = _num(d, "e_pos", None)
+        if e_pos < 0:
+            raise RecordError(f"field 'e_pos' = {e_pos:g}, must be >= 0")
+        mission, last = d.get("mission", ""), d.get("last", False)
+        if not isinstance(mission, str) or len(mission) > 256 or not isinstance(last, bool):
+            raise RecordError(f"field 'mission' = {mission!r:.40} must be a text, 'last' = "
+                              f"{last!r:.20} true or false")
         return IterationRecord(
-            **base, mission=str(d.get("mission", "")), algorithm=algorithm,
-            t_ilc=_num(d, "t_ilc"), shift=_int(d, "shift", 0),
-            delay_steps=_int(d, "delay_steps", 0), markov=markov, params=dict(params),
-            t_start=_num(d, "t_start", None), U_j=U_j, Y_j=Y_j, Y_d=Y_d,
-            e_pos=_num(d, "e_pos", None), U_next=_array(d, "U_next"),
-            update_seconds=_num(d, "update_seconds", None),
-            last=bool(d.get("last", False)))
+            **base, mission=mission, algorithm=algorithm, t_ilc=t_ilc, shift=shift,
+            delay_steps=delay_steps, markov=markov, params=dict(params),
+            t_start=_num(d, "t_start", None), U_j=U_j, Y_j=Y_j, Y_d=Y_d, e_pos=e_pos,
+            U_next=U_next, update_seconds=_num(d, "update_seconds", None), last=last)
 
 
 __all__ = ["IterationRecord", "RecordError", "SetpointRecord"]

@@ -13,8 +13,9 @@ from gcs.flightlog.reader import (
                                   iteration_records,
                                   read_iterations,
                                   read_log,
+                                  read_run_log,
 )
 from gcs.flightlog.writer import MAX_CHUNK, FlightLog
 
 __all__ = ["MAX_CHUNK", "FlightLog", "LogData", "LogError", "TopicData", "iteration_records",
-           "read_iterations", "read_log"]
+           "read_iterations", "read_log", "read_run_log"]

@@ -3,7 +3,8 @@
 ``summary``: size, chunks, clean / truncated, sim-time span, every channel with its schema,
 count and rate (the FCU telemetry channels marked), and the provenance record.
 ``check``: every JSON message against its channel's schema (exit 1 on a violation).
-Both work on truncated files (they read what is intact and say where it stopped).
+Both work on truncated files (they read what is intact and say "truncated at <time>");
+a missing, empty, non-MCAP or foreign file is one line on stderr and exit code 2.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import sys
 from typing import Any
 
 from gcs.flightlog import schemas as sch
-from gcs.flightlog.reader import LogData, read_log
+from gcs.flightlog.reader import LogData, LogError, read_run_log
 from gcs.flightlog.validate import check_log
 
 _TELEMETRY = re.compile(r"^/fcu/[^/]+/telemetry$")
@@ -42,14 +43,16 @@ def _provenance(log: LogData) -> list[str]:
 
 def summary(path: str) -> str:
     """The text ``summary`` prints."""
-    log = read_log(path)
+    log = read_run_log(path)
     lines = [f"{path}: {log.size} bytes, {log.n_messages} messages, "
              f"{len(log.chunks)} chunks (largest {max((c[0] for c in log.chunks), default=0)}"
              f" B uncompressed)"]
     if log.complete:
         lines.append("closed cleanly")
     else:
-        lines.append(f"TRUNCATED: read {log.bytes_ok} of {log.size} bytes ({log.error})")
+        lines.append(str(log.truncation()))
+    for topic, n in sorted(log.undecodable.items()):
+        lines.append(f"{topic}: {n} message(s) could not be decoded and were skipped")
     t0, t1 = log.first_log_time_ns, log.last_log_time_ns
     if t0 is not None:
         lines.append(f"sim time {t0 / 1e9:.3f} .. {t1 / 1e9:.3f} s "
@@ -80,7 +83,7 @@ def summary(path: str) -> str:
 
 def check(path: str) -> tuple[str, bool]:
     """The text ``check`` prints and whether every JSON message fits its schema."""
-    log = read_log(path)
+    log = read_run_log(path)
     bad = check_log(log)
     n = sum(len(td) for td in log.topics.values() if td.encoding == "json")
     lines = [f"{path}: {n} JSON messages on "
@@ -101,10 +104,14 @@ def main(argv: list[str] | None = None) -> int:
     c = sub.add_parser("check", help="validate every JSON message against its schema")
     c.add_argument("path")
     args = ap.parse_args(argv)
-    if args.cmd == "summary":
-        print(summary(args.path))
-        return 0
-    text, ok = check(args.path)
+    try:
+        if args.cmd == "summary":
+            print(summary(args.path))
+            return 0
+        text, ok = check(args.path)
+    except LogError as exc:
+        print(f"python -m gcs.flightlog {args.cmd}: {exc}", file=sys.stderr)
+        return 2
     print(text)
     return 0 if ok else 1
 

@@ -27,6 +27,36 @@ from mcap_protobuf.decoder import DecoderFactory
 from gcs.flightlog import schemas as sch
 from learnfly.records import IterationRecord, RecordError
 
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+class LogError(ValueError):
+    """A log that lacks what was asked of it, or holds a malformed record: the message is
+    one line naming the file."""
+
+
+def check_file(path: Path) -> int:
+    """The size of ``path`` if it can be an MCAP file; :class:`LogError` if it is missing,
+    a directory, empty or does not start with the MCAP magic."""
+    if not path.exists():
+        raise LogError(f"{path}: no such file")
+    if path.is_dir():
+        raise LogError(f"{path}: is a directory, not an MCAP log (give RUN_DIR/run.mcap)")
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as f:
+            head = f.read(len(MCAP_MAGIC))
+    except OSError as exc:
+        raise LogError(f"{path}: cannot be read ({exc.strerror})") from None
+    if size == 0:
+        raise LogError(f"{path}: is empty (0 bytes), not an MCAP log")
+    if not MCAP_MAGIC.startswith(head):
+        raise LogError(f"{path}: is not an MCAP file (starts with {head!r}, an MCAP file with "
+                       f"{MCAP_MAGIC!r})")
+    if len(head) < len(MCAP_MAGIC):
+        raise LogError(f"{path}: holds only {size} bytes, cut inside the MCAP magic: no record")
+    return size
+
 
 def _pb_to_dict(msg: Any) -> Any:
     """Protobuf message -> dict with every field (defaults included), Timestamp -> ns."""
@@ -104,6 +134,22 @@ class LogData:
     bytes_ok: int  # end offset of the last record read intact
     error: str | None  # why reading stopped early (None when complete)
     chunks: list[tuple[int, int]] = field(default_factory=list)  # (uncompressed, messages)
+    undecodable: dict[str, int] = field(default_factory=dict)  # topic -> messages skipped
+
+    @property
+    def is_learnfly(self) -> bool:
+        """Written by :class:`~gcs.flightlog.FlightLog` (its ``run`` metadata or topics)."""
+        return "run" in self.metadata or sch.PROVENANCE_TOPIC in self.topics or \
+            sch.ITERATION_TOPIC in self.topics
+
+    def truncation(self) -> str | None:
+        """``"truncated at t = 12.345 s (sim time) ..."`` for a cut log; None if complete."""
+        if self.complete:
+            return None
+        t = self.last_log_time_ns
+        at = f"t = {t / 1e9:.3f} s (sim time)" if t is not None else "the start (no message)"
+        return f"{self.path}: truncated at {at}: read {self.bytes_ok} of {self.size} bytes " \
+               f"({self.error})"
 
     def __getitem__(self, topic: str) -> TopicData:
         return self.topics[topic]
@@ -154,7 +200,7 @@ def read_log(path: str | Path, topics: set[str] | None = None) -> LogData:
     topics : only decode these topics (all when None).
     """
     path = Path(path)
-    size = path.stat().st_size
+    size = check_file(path)
     schemas: dict[int, Schema] = {}
     channels: dict[int, tuple[Channel, Any]] = {}
     times: dict[str, list[int]] = {}
@@ -163,6 +209,7 @@ def read_log(path: str | Path, topics: set[str] | None = None) -> LogData:
     chunks: list[tuple[int, int]] = []
     factory = DecoderFactory()
     complete, error, bytes_ok = False, None, 0
+    undecodable: dict[str, int] = {}
 
     def on_record(r: Any) -> None:
         if isinstance(r, Schema):
@@ -172,19 +219,29 @@ def read_log(path: str | Path, topics: set[str] | None = None) -> LogData:
             if r.message_encoding == "json":
                 dec = json.loads
             else:
-                dec = factory.decoder_for(r.message_encoding, srec)
-                pb = dec
+                try:
+                    pb = factory.decoder_for(r.message_encoding, srec)
+                except Exception:  # noqa: BLE001 - a foreign or damaged schema: keep raw bytes
+                    pb = None
                 dec = (lambda b, pb=pb: _pb_to_dict(pb(b))) if pb is not None else None
             channels[r.id] = (r, dec)
             if topics is None or r.topic in topics:
                 times.setdefault(r.topic, [])
                 msgs.setdefault(r.topic, [])
         elif isinstance(r, Message):
-            ch, dec = channels[r.channel_id]
+            ch, dec = channels.get(r.channel_id, (None, None))
+            if ch is None:
+                undecodable["<no channel>"] = undecodable.get("<no channel>", 0) + 1
+                return
             if topics is not None and ch.topic not in topics:
                 return
+            try:
+                value = dec(r.data) if dec is not None else r.data
+            except Exception:  # noqa: BLE001 - one bad message is skipped and counted
+                undecodable[ch.topic] = undecodable.get(ch.topic, 0) + 1
+                return
             times[ch.topic].append(r.log_time)
-            msgs[ch.topic].append(dec(r.data) if dec is not None else r.data)
+            msgs[ch.topic].append(value)
 
     with open(path, "rb") as f:
         try:
@@ -213,30 +270,39 @@ def read_log(path: str | Path, topics: set[str] | None = None) -> LogData:
         out[topic] = TopicData(topic, srec.name if srec else "", ch.message_encoding,
                                np.asarray(ts, dtype=np.int64), msgs[topic],
                                bytes(srec.data) if srec else b"")
-    return LogData(path, size, out, metadata, complete, bytes_ok, error, chunks)
+    return LogData(path, size, out, metadata, complete, bytes_ok, error, chunks, undecodable)
+
+
+def read_run_log(path: str | Path, topics: set[str] | None = None) -> LogData:
+    """:func:`read_log` of a learnfly run log; :class:`LogError` (one line) for a file that
+    is missing, a directory, empty, not MCAP, or an MCAP file some other program wrote."""
+    log = read_log(path, topics)
+    if not log.is_learnfly:
+        names = ", ".join(sorted(log.topics)[:5]) or "none"
+        raise LogError(f"{log.path}: is an MCAP file but not a learnfly run log (no 'run' "
+                       f"metadata, no {sch.ITERATION_TOPIC}; channels: {names})")
+    return log
 
 
 def read_iterations(path: str | Path) -> list[dict[str, Any]]:
     """The iteration records of a run as logged (dicts), truncated files too."""
-    return read_log(path, topics={sch.ITERATION_TOPIC}).iterations()
+    return read_run_log(path, topics={sch.ITERATION_TOPIC}).iterations()
 
 
-class LogError(ValueError):
-    """A log that lacks what was asked of it, or holds a malformed record."""
-
-
-def iteration_records(path: str | Path) -> list[IterationRecord]:
-    """The ``/iteration`` records of a run, validated into
+def iteration_records(path: str | Path, log: LogData | None = None) -> list[IterationRecord]:
+    """The ``/iteration`` records of a run (or of ``log``, already read), validated into
     :class:`learnfly.records.IterationRecord` (truncated files too).
 
     Raises
     ------
     LogError
-        naming the record (index, sim time, trial) and the field that is missing,
-        mistyped, mis-sized or not finite.
+        for a file that is not a learnfly log, and naming the record (index, sim time,
+        trial) and the field that is missing, mistyped, mis-sized or not finite.
     """
+    if log is None:
+        log = read_run_log(path, topics={sch.ITERATION_TOPIC})
     out = []
-    for i, d in enumerate(read_iterations(path)):
+    for i, d in enumerate(log.iterations()):
         try:
             out.append(IterationRecord.from_dict(d))
         except RecordError as exc:

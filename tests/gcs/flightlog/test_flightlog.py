@@ -17,7 +17,7 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_protobuf.decoder import DecoderFactory
 
-from gcs.flightlog import MAX_CHUNK, FlightLog, read_iterations, read_log
+from gcs.flightlog import MAX_CHUNK, FlightLog, LogError, read_iterations, read_log
 from gcs.flightlog.__main__ import main as cli_main
 from learnfly.records import IterationRecord, SetpointRecord
 from tests.gcs.flightlog import synth
@@ -200,6 +200,10 @@ def test_truncated_file_recovers_a_prefix(tmp_path):
     for cut in cuts:
         p = tmp_path / f"cut{cut}.mcap"
         p.write_bytes(data[:cut])
+        if cut < 8:  # nothing but (part of) the magic: not a log
+            with pytest.raises(LogError, match="empty|cut inside the MCAP magic"):
+                read_log(p)
+            continue
         log = read_log(p)
         assert not log.complete and log.error is not None
         assert log.bytes_ok <= cut
@@ -280,7 +284,7 @@ def test_cli_summary_on_truncated_file(run, tmp_path):
     with redirect_stdout(buf):
         assert cli_main(["summary", str(p)]) == 0
     text = buf.getvalue()
-    assert "TRUNCATED" in text and f"/world/{synth.VEH}/truth" in text
+    assert f"{p}: truncated at t = " in text and f"/world/{synth.VEH}/truth" in text
     assert "foxglove.PoseInFrame" in text
     buf = io.StringIO()
     with redirect_stdout(buf):
