@@ -25,14 +25,17 @@ kind             fields
 
 from __future__ import annotations
 
+import logging
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 import numpy as np
 
-from learnfly.messages import decode_json, encode_json
+from learnfly.intake import Drops
+from learnfly.messages import WINDOW, decode_json, encode_json
+from learnfly.messages import receive as receive_message
 from learnfly.payloads import PayloadError
 
 MAX_POSITION = 1.0e4  # m: anything farther is garbage, not a position
@@ -48,7 +51,10 @@ class CommandError(ValueError):
 def _number(name: str, value: Any, lo: float, hi: float) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
         raise CommandError(f"{name} = {value!r}, must be a number")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond float range
+        v = math.inf
     if not math.isfinite(v) or not lo <= v <= hi:
         raise CommandError(f"{name} = {value!r}, must be a finite number in [{lo:g}, {hi:g}]")
     return v
@@ -125,7 +131,7 @@ class Table:
             raise CommandError(f"interpolation = {self.interpolation!r}, must be zoh or linear")
         try:
             U = np.array(self.U, dtype=float)
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise CommandError(f"U is not a table of numbers: {exc}") from exc
         if U.ndim != 2 or U.shape[1] not in (2, 3) or not 1 <= U.shape[0] <= MAX_TABLE_ROWS:
             raise CommandError(f"U has shape {U.shape}, must be (N, 2) or (N, 3) with "
@@ -196,7 +202,25 @@ def decode(raw: bytes) -> tuple[float, Command]:
     return t, from_dict(msg)
 
 
+def _decode_for_receive(raw: bytes) -> dict[str, Any]:
+    try:
+        t, cmd = decode(raw)
+    except CommandError as exc:
+        raise PayloadError(str(exc), reason="command") from exc
+    return {"t": t, "command": cmd}
+
+
+def receive(sample, log: logging.Logger, *, now: Callable[[], float] | float | None = None,
+            window: tuple[float, float] | None = None,
+            drops: Drops | None = None) -> tuple[float, Command] | None:
+    """``(t, command)`` of a Zenoh sample, or None: a bad one is dropped, counted (reason
+    ``command``, or those of :func:`learnfly.messages.receive`) and logged rate-limited."""
+    m = receive_message(sample, _decode_for_receive, "command", log, now=now,
+                        window=WINDOW if window is None else window, drops=drops)
+    return None if m is None else (m["t"], m["command"])
+
+
 __all__ = ["Arm", "Command", "CommandError", "Disarm", "Goto", "Heartbeat", "Hold", "KINDS",
            "Land", "SelectController", "Table", "Takeoff", "decode", "encode", "from_dict",
-           "to_dict"]
+           "receive", "to_dict"]
 

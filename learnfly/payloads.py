@@ -25,7 +25,15 @@ HEADER = struct.Struct("<BB")
 
 
 class PayloadError(ValueError):
-    """A payload that cannot be encoded or decoded with the registered schemas."""
+    """A payload that cannot be encoded or decoded with the registered schemas.
+
+    ``reason`` classifies a refused input for the drop counts (:mod:`learnfly.intake`):
+    ``decode``, ``size``, ``range``, ``fields``, ``future``, ``past``.
+    """
+
+    def __init__(self, message: str, reason: str = "decode"):
+        super().__init__(message)
+        self.reason = reason
 
 
 @dataclass(frozen=True)
@@ -35,6 +43,7 @@ class Field:
     count: int = 1  # > 1: a fixed-length vector
     unit: str = ""
     meaning: str = ""
+    limit: float | None = None  # decode refuses a value not finite or with |v| > limit
 
 
 @dataclass(frozen=True)
@@ -104,19 +113,33 @@ def decode(raw: bytes) -> tuple[Schema, dict[str, Any]]:
     out: dict[str, Any] = {}
     i = 0
     for f in schema.fields:
-        out[f.name] = flat[i] if f.count == 1 else tuple(flat[i:i + f.count])
+        values = flat[i:i + f.count]
+        if f.limit is not None and not all(math.isfinite(v) and abs(v) <= f.limit
+                                           for v in values):
+            raise PayloadError(f"{schema.name}: {f.name} = {values}, must be finite with "
+                               f"|{f.name}| <= {f.limit:g} {f.unit}", reason="range")
+        out[f.name] = values[0] if f.count == 1 else tuple(values)
         i += f.count
     return schema, out
 
 
+def check_quaternion(name: str, q: tuple[float, ...]) -> None:
+    """A unit quaternion to f32 precision (norm in [0.99, 1.01]); :class:`PayloadError`."""
+    n2 = sum(v * v for v in q)
+    if not (math.isfinite(n2) and 0.98 <= n2 <= 1.02):
+        raise PayloadError(f"{name}: quaternion {q} has norm {math.sqrt(n2) if n2 >= 0 else n2:g}"
+                           ", must be a unit quaternion", reason="range")
+
+
 # ---- schemas ----------------------------------------------------------------------------
+MAX_TIME = 1.0e9  # s of sim time (31 years): beyond is garbage, not a time stamp
 TRUTH = register(Schema("world.truth", 1, 1, (
-    Field("t", "d", 1, "s", "sim time of the state"),
-    Field("position", "f", 3, "m", "position of the body origin, world NED"),
-    Field("quaternion", "f", 4, "-", "attitude body FRD -> world NED, [w, x, y, z]"),
-    Field("velocity", "f", 3, "m/s", "velocity, world NED"),
-    Field("rates", "f", 3, "rad/s", "body rates, FRD"),
-    Field("flags", "B", 1, "bits", "bit 0: on the ground; bit 1: armed"),
+    Field("t", "d", 1, "s", "sim time of the state", MAX_TIME),
+    Field("position", "f", 3, "m", "position of the body origin, world NED", 1.0e4),
+    Field("quaternion", "f", 4, "-", "attitude body FRD -> world NED, [w, x, y, z]", 1.01),
+    Field("velocity", "f", 3, "m/s", "velocity, world NED", 200.0),
+    Field("rates", "f", 3, "rad/s", "body rates, FRD", 200.0),
+    Field("flags", "B", 1, "bits", "bit 0: on the ground; bit 1: armed", 3),
 )))
 TRUTH_ON_GROUND, TRUTH_ARMED = 1, 2
 
