@@ -32,6 +32,34 @@ from learnfly.records import SetpointRecord
 
 
 @dataclass(frozen=True)
+class Geofence:
+    """The arena's flight volume (NED m, each axis ``(low, high)``), enforced where
+    commands enter: a ``goto`` target, a take-off height and every point of a set-point table
+    must be ``margin`` inside every face (the floor too), room for the position loop to
+    brake and settle (PX4's own fence stays the last line)."""
+
+    north: tuple[float, float]
+    east: tuple[float, float]
+    down: tuple[float, float]
+    margin: float = 0.2  # m
+
+    def violation(self, points: np.ndarray) -> str | None:
+        """Why the first point outside the fence is, or None: ``points`` (N, 3) NED."""
+        P = np.atleast_2d(np.asarray(points, float))
+        m = self.margin
+        for axis, (name, (lo, hi)) in enumerate((("north", self.north), ("east", self.east),
+                                                  ("down", self.down))):
+            bad = np.flatnonzero((P[:, axis] < lo + m) | (P[:, axis] > hi - m))
+            if bad.size:
+                k = int(bad[0])
+                where = f"point {k} " if len(P) > 1 else ""
+                return (f"{where}{np.round(P[k], 3).tolist()} is outside the arena fence: "
+                        f"{name} must be in [{lo + m:g}, {hi - m:g}] m (volume [{lo:g}, "
+                        f"{hi:g}] m less a {m:g} m braking margin)")
+        return None
+
+
+@dataclass(frozen=True)
 class FccConfig:
     vehicle: str
     body: str
@@ -42,6 +70,7 @@ class FccConfig:
     controller: str = "px4"  # px4 | mrac | mrac-hedging | l1 (fcc/controllers.py)
     control_rate_hz: float = 100.0  # set-point rate of the adaptive controllers
     model: VehicleModel | None = None  # what the adaptive controllers believe
+    fence: Geofence | None = None  # the arena box: goto / table points outside are refused
 
 
 @dataclass
@@ -110,9 +139,14 @@ class FccCore:
             case cmds.Disarm():
                 self._pending.append(act.Disarm())
             case cmds.Takeoff(altitude=alt):
+                f = self.config.fence
+                if f is not None and not f.down[0] + f.margin <= -alt:
+                    raise CommandError(f"take-off to {alt:g} m is above the arena fence "
+                                       f"({-(f.down[0] + f.margin):g} m with the margin)")
                 self._pending.append(act.Takeoff(alt))
                 self.state = "idle"
             case cmds.Goto(position=position, yaw=yaw):
+                self._check_fence(np.array([position], dtype=float))
                 self.target = np.array(position, dtype=float)
                 self.yaw = yaw
                 self._start_streaming("goto")
@@ -143,7 +177,14 @@ class FccCore:
         return Controller(name, self.config.model) if self.config.model else \
             Controller("px4", VehicleModel(1.0, 0.5, {}, 0.0))
 
+    def _check_fence(self, points: np.ndarray) -> None:
+        if self.config.fence is not None and (why := self.config.fence.violation(points)):
+            raise CommandError(why)
+
     def _fly_table(self, t: float, cmd: cmds.Table) -> None:
+        U = cmd.U if cmd.U.shape[1] == 3 else \
+            np.column_stack([cmd.U, np.full(len(cmd.U), cmd.hold_down)])
+        self._check_fence(U)
         table = SetpointTable(t_ilc=cmd.t_ilc, U=cmd.U, start=cmd.start,
                               interpolation=cmd.interpolation, hold_down=cmd.hold_down,
                               yaw=cmd.yaw, iteration=cmd.iteration)

@@ -21,7 +21,7 @@ import numpy as np
 from fcc import actions as act
 from fcc import mavlink_encoding as enc
 from fcc.controllers import VehicleModel
-from fcc.core import FccConfig, FccCore, FcuDigest
+from fcc.core import FccConfig, FccCore, FcuDigest, Geofence
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.harness import Simulation
 from fcu_sim.mavlink import setpoints
@@ -115,7 +115,9 @@ class InProcessArena:
         body = next((b for b, v in self.arena.bodies.items() if v == vehicle), vehicle)
         self.mocap = MocapEmulator(self.arena.mocap, [body], seed=seed + 1)
         self.fcc = FccCore(fcc or FccConfig(vehicle, body,
-                                            model=VehicleModel.load(vehicle, profile)))
+                                            model=VehicleModel.load(vehicle, profile),
+                                            fence=Geofence(self.arena.north, self.arena.east,
+                                                           self.arena.down)))
         self.body = body
         self.executor = InProcessExecutor(self.sim)
         self.gcs_alive = True  # the GCS heartbeats at 10 Hz while this is True

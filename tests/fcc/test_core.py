@@ -97,3 +97,57 @@ def test_gcs_loss_holds_then_lands_and_recovers():
     core.on_command(12.0, cmds.Heartbeat())
     assert not core.gcs_lost
     assert any("GCS back" in e for e in core.events)
+
+
+FENCE = ((-6.0, 6.0), (-3.0, 3.0), (-4.0, 0.0))  # gcs/arenas/flyart.yaml
+
+
+def _fenced():
+    from fcc.core import Geofence
+
+    core = FccCore(FccConfig("antx", "antx", fence=Geofence(*FENCE)))
+    core.on_fcu(0.0, FcuDigest(armed=True, in_air=True, mode="OFFBOARD",
+                               position=np.array([0.0, 0.0, -2.0])))
+    return core
+
+
+@pytest.mark.parametrize(("position", "message"), [
+    ([30.0, 0.0, -2.0], r"\[30.0, 0.0, -2.0\] is outside the arena fence: north must be in "
+                        r"\[-5.8, 5.8\] m \(volume \[-6, 6\] m less a 0.2 m braking margin\)"),
+    ([0.0, 2.9, -2.0], r"east must be in \[-2.8, 2.8\]"),
+    ([0.0, 0.0, 1.0], r"down must be in \[-3.8, -0.2\]"),  # into the floor
+    ([0.0, 0.0, -3.9], r"down must be in \[-3.8, -0.2\]"),  # into the ceiling
+])
+def test_goto_outside_the_fence_is_refused_and_nothing_moves(position, message):
+    core = _fenced()
+    core.on_command(0.0, cmds.Goto(position=[1.0, 0.0, -2.0]))
+    with pytest.raises(CommandError, match=r"command 'goto' refused: .*" + message):
+        core.on_command(0.1, cmds.Goto(position=position))
+    assert core.rejected_commands == 1 and core.target.tolist() == [1.0, 0.0, -2.0]
+    sp = [a for _, a in _run(core, 0.1, 1.0) if isinstance(a, act.PositionSetpoint)]
+    assert sp and all(a.position == (1.0, 0.0, -2.0) for a in sp)
+
+
+def test_table_with_a_point_outside_the_fence_is_refused():
+    core = _fenced()
+    core.on_command(0.0, cmds.Goto(position=[0.0, 0.0, -2.0]))
+    U = np.column_stack([np.linspace(0, 5.9, 21), np.zeros(21)])
+    with pytest.raises(CommandError, match=r"point 20 \[5.9, 0.0, -2.0\] is outside the arena "
+                                           r"fence: north must be in \[-5.8, 5.8\]"):
+        core.on_command(0.0, cmds.Table(t_ilc=0.05, U=U.tolist(), start=0.5))
+    with pytest.raises(CommandError, match=r"point 1 \[0.0, 0.0, -0.1\] .* down must be"):
+        core.on_command(0.0, cmds.Table(t_ilc=0.05, U=[[0.0, 0.0, -2.0], [0.0, 0.0, -0.1]],
+                                        start=0.5))
+    assert core.table is None and core.state == "goto" and core.rejected_commands == 2
+    core.on_command(0.0, cmds.Table(t_ilc=0.05, U=(U * 0.9).tolist(), start=0.5))
+    assert core.state == "table"  # inside: flown
+
+
+def test_takeoff_above_the_fence_is_refused_and_no_fence_means_no_check():
+    core = _fenced()
+    with pytest.raises(CommandError, match=r"take-off to 3.9 m is above the arena fence"):
+        core.on_command(0.0, cmds.Takeoff(altitude=3.9))
+    core.on_command(0.0, cmds.Takeoff(altitude=2.0))
+    free = _core()
+    free.on_command(0.0, cmds.Goto(position=[30.0, 0.0, -2.0]))  # no fence configured
+    assert free.target.tolist() == [30.0, 0.0, -2.0]
