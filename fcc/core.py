@@ -28,6 +28,7 @@ from fcc.controllers import Controller, VehicleModel
 from fcc.setpoint_table import SetpointTable
 from learnfly import commands as cmds
 from learnfly.commands import Command, CommandError
+from learnfly.intake import DROPS, Drops
 from learnfly.records import SetpointRecord
 
 
@@ -86,8 +87,9 @@ class FcuDigest:
 
 
 class FccCore:
-    def __init__(self, config: FccConfig):
+    def __init__(self, config: FccConfig, drops: Drops | None = None):
         self.config = config
+        self.drops = DROPS if drops is None else drops  # the shell's refused input
         self.fcu = FcuDigest()
         self.state = "idle"  # idle | hold | goto | table | landing | gcs_lost_hold | gcs_lost_land
         self.target = np.full(3, math.nan)
@@ -298,5 +300,6 @@ class FccCore:
             "table_iteration": self.table.iteration if self.table else None,
             "last_setpoint": None if last is None else list(last.position),
             "rejected_commands": self.rejected_commands,
+            "dropped": self.drops.snapshot(),
             **self.controller.status(),
         }

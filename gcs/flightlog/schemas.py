@@ -162,6 +162,10 @@ STATUS = _obj("learnfly.FccStatus", {
     "last_setpoint": _null(_VEC3, "last position set-point sent, m NED"),
     "rejected_commands": {"type": "integer", "minimum": 0,
                           "description": "GCS commands refused so far"},
+    "dropped": {"type": "object", "additionalProperties": {
+        "type": "object", "additionalProperties": {"type": "integer", "minimum": 0}},
+        "description": "input messages dropped so far, per Zenoh key and reason "
+                       "(learnfly.intake)"},
     "controller": {"type": "string", "enum": CONTROLLERS,
                    "description": "position controller (fcc/controllers.py)"},
     "internals": {"type": "object", "additionalProperties": True,

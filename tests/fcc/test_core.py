@@ -151,3 +151,12 @@ def test_takeoff_above_the_fence_is_refused_and_no_fence_means_no_check():
     free = _core()
     free.on_command(0.0, cmds.Goto(position=[30.0, 0.0, -2.0]))  # no fence configured
     assert free.target.tolist() == [30.0, 0.0, -2.0]
+
+
+def test_status_carries_the_drop_counts():
+    from learnfly.intake import Drops
+
+    drops = Drops()
+    core = FccCore(FccConfig("antx", "antx"), drops=drops)
+    drops.drop("learnfly/mocap/antx/pose", "future", "a frame from the future", None)
+    assert core.status()["dropped"] == {"learnfly/mocap/antx/pose": {"future": 1}}
