@@ -28,6 +28,7 @@ from fcc.controllers import Controller, VehicleModel
 from fcc.setpoint_table import SetpointTable
 from learnfly import commands as cmds
 from learnfly.commands import Command, CommandError
+from learnfly.config import Section, load_yaml
 from learnfly.intake import DROPS, Drops
 from learnfly.records import SetpointRecord
 
@@ -43,6 +44,20 @@ class Geofence:
     east: tuple[float, float]
     down: tuple[float, float]
     margin: float = 0.2  # m
+
+    @staticmethod
+    def from_arena_file(path: str, margin: float = 0.2) -> Geofence:
+        """The ``flight_volume`` of an arena file (``gcs/arenas/<name>.yaml``), read without
+        the GCS (the FCC imports ``learnfly`` only); :class:`ConfigError` if malformed."""
+        s = Section(load_yaml(path), str(path))
+        vol = s.section("flight_volume")
+        axes = []
+        for key in ("north", "east", "down"):
+            lo, hi = vol.vector(key, 2)
+            if not lo < hi:
+                raise vol.error(key, f"= [{lo:g}, {hi:g}], must be [low, high] with low < high")
+            axes.append((lo, hi))
+        return Geofence(*axes, margin=margin)
 
     def violation(self, points: np.ndarray) -> str | None:
         """Why the first point outside the fence is, or None: ``points`` (N, 3) NED."""

@@ -160,3 +160,16 @@ def test_status_carries_the_drop_counts():
     core = FccCore(FccConfig("antx", "antx"), drops=drops)
     drops.drop("learnfly/mocap/antx/pose", "future", "a frame from the future", None)
     assert core.status()["dropped"] == {"learnfly/mocap/antx/pose": {"future": 1}}
+
+
+def test_fence_from_the_arena_file_matches_the_gcs_arena():
+    from pathlib import Path
+
+    from fcc.core import Geofence
+    from gcs.arena import load_arena
+
+    arena = load_arena("flyart")
+    fence = Geofence.from_arena_file(arena.source)
+    assert (fence.north, fence.east, fence.down) == (arena.north, arena.east, arena.down)
+    assert FENCE == (fence.north, fence.east, fence.down)
+    assert Path(arena.source).name == "flyart.yaml"
