@@ -33,12 +33,14 @@ from gcs.mission import (
     Mission,
     _check_safety,
     _trajectory,
+    check_sizes,
+    load_profile,
     parse_learning,
     parse_run_fields,
     safe_stem,
 )
 from gcs.transfer import Plant
-from learnfly.config import ConfigError, Section, load_yaml
+from learnfly.config import ConfigError, Section, load_yaml, raise_all
 from learnfly.vehicle import available_vehicles, load_description
 
 CASES = ("no_tl", "nominal", "uncertain")
@@ -95,9 +97,9 @@ def _learning(ls: Section, iterations: int) -> Learning:
 
 def _vehicle(s: Section) -> tuple[str, str | None, str]:
     vehicle = s.text("vehicle", choices=available_vehicles())
-    profile = s.raw("profile", None)
-    if profile is not None and not isinstance(profile, str):
-        raise s.error("profile", f"= {profile!r}, must be a profile name")
+    profile = None
+    with s.collect():  # a bad profile is noted, the rest still checked
+        profile = load_profile(s, vehicle)
     controller = s.text("controller", "px4", choices=CONTROLLERS)
     return vehicle, profile, controller
 
@@ -123,64 +125,73 @@ def _plant(s: Section, key: str, vehicle: str, profile: str | None) -> Plant:
 def load_transfer_mission(path: str | Path) -> TransferMission:
     """Load and validate a transfer mission; raise :class:`ConfigError` naming the field."""
     path = Path(path)
-    s = Section(load_yaml(path), str(path))
+    errors: list[ConfigError] = []
+    s = Section(load_yaml(path), str(path), errors=errors)
     name = s.name("mission", safe_stem(path))
-    try:
-        arena = load_arena(s.text("arena", "flyart", choices=available_arenas()))
-    except ConfigError as exc:
-        raise s.error("arena", f"could not be loaded: {exc}") from exc
-    trajectory = _trajectory(s.section("trajectory"), path.parent)
-    ls = s.section("learning", {})
+    arena = trajectory = None
+    with s.collect():
+        try:
+            arena = load_arena(s.text("arena", "flyart", choices=available_arenas()))
+        except ConfigError as exc:
+            raise s.error("arena", f"could not be loaded: {exc}") from exc
+    with s.collect():
+        trajectory = _trajectory(s.section("trajectory"), path.parent)
+    with s.collect():  # the rest depends on the vehicles: one block
+        ls = s.section("learning", {})
 
-    src = s.section("source")
-    s_vehicle, s_profile, s_controller = _vehicle(src)
-    N_S = src.integer("iterations", 5, min=1, max=50)
-    e_target = src.number("e_pos_target", 0.05, min=0.0, max=1.0, min_exclusive=True)
-    learnt = src.text("learnt", "next", choices=LEARNT)
-    src.finish()
+        src = s.section("source")
+        s_vehicle, s_profile, s_controller = _vehicle(src)
+        N_S = src.integer("iterations", 5, min=1, max=50)
+        e_target = src.number("e_pos_target", 0.05, min=0.0, max=1.0, min_exclusive=True)
+        learnt = src.text("learnt", "next", choices=LEARNT)
+        src.finish()
 
-    tgt = s.section("target")
-    t_vehicle, t_profile, t_controller = _vehicle(tgt)
-    N_T = tgt.integer("iterations", 3, min=1, max=50)
-    cases = tgt.raw("cases", list(CASES))
-    if not (isinstance(cases, list) and cases and all(c in CASES for c in cases)
-            and len(set(cases)) == len(cases)):
-        raise tgt.error("cases", f"= {cases!r}, must be a non-empty list of distinct "
-                                 f"{', '.join(CASES)}")
-    tgt.finish()
-    if t_vehicle == s_vehicle and t_profile == s_profile:
-        raise tgt.error("vehicle", f"= {t_vehicle!r}: the target must differ from the source")
+        tgt = s.section("target")
+        t_vehicle, t_profile, t_controller = _vehicle(tgt)
+        N_T = tgt.integer("iterations", 3, min=1, max=50)
+        cases = tgt.raw("cases", list(CASES))
+        if not (isinstance(cases, list) and cases and all(c in CASES for c in cases)
+                and len(set(cases)) == len(cases)):
+            raise tgt.error("cases", f"= {cases!r}, must be a non-empty list of distinct "
+                                     f"{', '.join(CASES)}")
+        tgt.finish()
+        if t_vehicle == s_vehicle and t_profile == s_profile:
+            raise tgt.error("vehicle", f"= {t_vehicle!r}: the target must differ from the source")
 
-    learning = _learning(ls, N_S)
+        learning = _learning(ls, N_S)
 
-    tr = s.section("transfer", {})
-    st = tr.section("structure", {})
-    n_num = st.integer("num", 3, min=1, max=6)
-    n_den = st.integer("den", 3, min=1, max=6)
-    st.finish()
-    if n_num > n_den:
-        raise tr.error("structure", f"num = {n_num} > den = {n_den}: the map must be proper")
-    wt = tr.section("weight", {})
-    dc = wt.number("dc_gain", 40.0, min=1.0, min_exclusive=True)
-    wc = wt.number("crossover", 2.0, min=0.0, min_exclusive=True)
-    hf = wt.number("hf_gain", 0.99, min=0.0, max=1.0, min_exclusive=True)
-    wt.finish()
-    un = tr.section("uncertainty", {})
-    rel_num = un.number("num", 0.15, min=0.0, max=0.9)
-    rel_den = un.number("den", 0.10, min=0.0, max=0.9)
-    samples = un.integer("samples", 100, min=0, max=2000)
-    useed = un.integer("seed", 1, min=0)
-    un.finish()
-    hold = tr.text("hold", "foh", choices=HOLDS)
-    tiebreak = tr.text("tiebreak", "none", choices=TIEBREAKS)
-    G1 = _plant(tr, "source_model", s_vehicle, s_profile)
-    G2 = _plant(tr, "target_model", t_vehicle, t_profile)
-    tr.finish()
-    maps = MapSettings(n_num, n_den, dc, wc, hf, rel_num, rel_den, samples, useed, hold,
-                       tiebreak, G1, G2)
+        tr = s.section("transfer", {})
+        st = tr.section("structure", {})
+        n_num = st.integer("num", 3, min=1, max=6)
+        n_den = st.integer("den", 3, min=1, max=6)
+        st.finish()
+        if n_num > n_den:
+            raise tr.error("structure", f"num = {n_num} > den = {n_den}: the map must be proper")
+        wt = tr.section("weight", {})
+        dc = wt.number("dc_gain", 40.0, min=1.0, min_exclusive=True)
+        wc = wt.number("crossover", 2.0, min=0.0, min_exclusive=True)
+        hf = wt.number("hf_gain", 0.99, min=0.0, max=1.0, min_exclusive=True)
+        wt.finish()
+        un = tr.section("uncertainty", {})
+        rel_num = un.number("num", 0.15, min=0.0, max=0.9)
+        rel_den = un.number("den", 0.10, min=0.0, max=0.9)
+        samples = un.integer("samples", 100, min=0, max=2000)
+        useed = un.integer("seed", 1, min=0)
+        un.finish()
+        hold = tr.text("hold", "foh", choices=HOLDS)
+        tiebreak = tr.text("tiebreak", "none", choices=TIEBREAKS)
+        G1 = _plant(tr, "source_model", s_vehicle, s_profile)
+        G2 = _plant(tr, "target_model", t_vehicle, t_profile)
+        tr.finish()
+        maps = MapSettings(n_num, n_den, dc, wc, hf, rel_num, rel_den, samples, useed, hold,
+                           tiebreak, G1, G2)
 
-    rf = parse_run_fields(s, trajectory.altitude)
-    s.finish()
+        rf = parse_run_fields(s, trajectory.altitude if trajectory is not None else 2.0)
+        s.finish()
+    if trajectory is not None and not errors:
+        with s.collect():
+            check_sizes(s.source, trajectory, learning)
+    raise_all(s.source, errors)
 
     def phase(suffix: str, vehicle: str, profile, controller: str, iterations: int) -> Mission:
         lp = replace(learning, iterations=iterations)

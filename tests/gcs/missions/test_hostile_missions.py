@@ -177,3 +177,19 @@ def test_real_process_exits_2_without_traceback(tmp_path):
                               timeout=60)
         assert proc.returncode == 2, proc.stderr
         assert "Traceback" not in proc.stderr and proc.stderr.count("\n") <= 2
+
+
+def test_transfer_mission_reports_every_error_and_refuses_unsafe_names(tmp_path):
+    from gcs.transfer_mission import load_transfer_mission
+
+    data = yaml.safe_load((MISSIONS / "transfer_antx_to_adam0.yaml").read_text())
+    data.update(mission="../..", colour="red")
+    data["source"]["profile"] = "nope"
+    data["trajectory"]["altitude"] = 9.0
+    path = tmp_path / "t.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(MultiConfigError) as exc:
+        load_transfer_mission(path)
+    fields = sorted(e.field for e in exc.value.errors)
+    assert fields == ["colour", "mission", "source.profile", "trajectory.altitude"], fields
+    assert load_transfer_mission(MISSIONS / "transfer_antx_to_adam0.yaml").N_T == 3
