@@ -28,7 +28,51 @@ from fcc.controllers import Controller, VehicleModel
 from fcc.setpoint_table import SetpointTable
 from learnfly import commands as cmds
 from learnfly.commands import Command, CommandError
+from learnfly.config import Section, load_yaml
+from learnfly.intake import DROPS, Drops
 from learnfly.records import SetpointRecord
+
+
+@dataclass(frozen=True)
+class Geofence:
+    """The arena's flight volume (NED m, each axis ``(low, high)``), enforced where
+    commands enter: a ``goto`` target, a take-off height and every point of a set-point table
+    must be ``margin`` inside every face (the floor too), room for the position loop to
+    brake and settle (PX4's own fence stays the last line)."""
+
+    north: tuple[float, float]
+    east: tuple[float, float]
+    down: tuple[float, float]
+    margin: float = 0.2  # m
+
+    @staticmethod
+    def from_arena_file(path: str, margin: float = 0.2) -> Geofence:
+        """The ``flight_volume`` of an arena file (``gcs/arenas/<name>.yaml``), read without
+        the GCS (the FCC imports ``learnfly`` only); :class:`ConfigError` if malformed."""
+        s = Section(load_yaml(path), str(path))
+        vol = s.section("flight_volume")
+        axes = []
+        for key in ("north", "east", "down"):
+            lo, hi = vol.vector(key, 2)
+            if not lo < hi:
+                raise vol.error(key, f"= [{lo:g}, {hi:g}], must be [low, high] with low < high")
+            axes.append((lo, hi))
+        return Geofence(*axes, margin=margin)
+
+    def violation(self, points: np.ndarray) -> str | None:
+        """Why the first point outside the fence is, or None: ``points`` (N, 3) NED."""
+        P = np.atleast_2d(np.asarray(points, float))
+        m = self.margin
+        for axis, (name, (lo, hi)) in enumerate((("north", self.north), ("east", self.east),
+                                                  ("down", self.down))):
+            bad = np.flatnonzero((P[:, axis] < lo + m) | (P[:, axis] > hi - m))
+            if bad.size:
+                k = int(bad[0])
+                where = f"point {k} " if len(P) > 1 else ""
+                return (f"{where}{np.round(P[k], 3).tolist()} is outside the arena fence: "
+                        f"{name} must be in [{lo + m:g}, {hi - m:g}] m (volume [{lo:g}, "
+                        f"{hi:g}] m less a {m:g} m braking margin)")
+        return None
 
 
 @dataclass(frozen=True)
@@ -42,6 +86,7 @@ class FccConfig:
     controller: str = "px4"  # px4 | mrac | mrac-hedging | l1 (fcc/controllers.py)
     control_rate_hz: float = 100.0  # set-point rate of the adaptive controllers
     model: VehicleModel | None = None  # what the adaptive controllers believe
+    fence: Geofence | None = None  # the arena box: goto / table points outside are refused
 
 
 @dataclass
@@ -57,8 +102,9 @@ class FcuDigest:
 
 
 class FccCore:
-    def __init__(self, config: FccConfig):
+    def __init__(self, config: FccConfig, drops: Drops | None = None):
         self.config = config
+        self.drops = DROPS if drops is None else drops  # the shell's refused input
         self.fcu = FcuDigest()
         self.state = "idle"  # idle | hold | goto | table | landing | gcs_lost_hold | gcs_lost_land
         self.target = np.full(3, math.nan)
@@ -110,9 +156,14 @@ class FccCore:
             case cmds.Disarm():
                 self._pending.append(act.Disarm())
             case cmds.Takeoff(altitude=alt):
+                f = self.config.fence
+                if f is not None and not f.down[0] + f.margin <= -alt:
+                    raise CommandError(f"take-off to {alt:g} m is above the arena fence "
+                                       f"({-(f.down[0] + f.margin):g} m with the margin)")
                 self._pending.append(act.Takeoff(alt))
                 self.state = "idle"
             case cmds.Goto(position=position, yaw=yaw):
+                self._check_fence(np.array([position], dtype=float))
                 self.target = np.array(position, dtype=float)
                 self.yaw = yaw
                 self._start_streaming("goto")
@@ -143,7 +194,14 @@ class FccCore:
         return Controller(name, self.config.model) if self.config.model else \
             Controller("px4", VehicleModel(1.0, 0.5, {}, 0.0))
 
+    def _check_fence(self, points: np.ndarray) -> None:
+        if self.config.fence is not None and (why := self.config.fence.violation(points)):
+            raise CommandError(why)
+
     def _fly_table(self, t: float, cmd: cmds.Table) -> None:
+        U = cmd.U if cmd.U.shape[1] == 3 else \
+            np.column_stack([cmd.U, np.full(len(cmd.U), cmd.hold_down)])
+        self._check_fence(U)
         table = SetpointTable(t_ilc=cmd.t_ilc, U=cmd.U, start=cmd.start,
                               interpolation=cmd.interpolation, hold_down=cmd.hold_down,
                               yaw=cmd.yaw, iteration=cmd.iteration)
@@ -257,5 +315,6 @@ class FccCore:
             "table_iteration": self.table.iteration if self.table else None,
             "last_setpoint": None if last is None else list(last.position),
             "rejected_commands": self.rejected_commands,
+            "dropped": self.drops.snapshot(),
             **self.controller.status(),
         }
