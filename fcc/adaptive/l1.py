@@ -76,7 +76,8 @@ class L1Design:
     sigma_max : projection bound on ``|sigma_hat|`` [m/s^2].
     u_max : limit on the adaptive acceleration ``|u_ad|`` [m/s^2].
     delay : known set-point link delay [s].
-    e_max : tracking error [m] to the reference position above which it diverges.
+    e_max : distance [m] between the vehicle and the ideal reference system (the
+        reference model driven by the same set-points, sigma = 0) above which it diverges.
     estimate_timeout : age of the state [s] after which the estimate is lost.
     """
 
@@ -84,7 +85,7 @@ class L1Design:
     K_v: float = 4.13
     K_d: float = 1.2
     a_s: float = 10.0
-    Gamma: float = 20000.0
+    Gamma: float = 1000.0
     omega_c: float = 8.0
     sigma_max: float = 8.0
     u_max: float = 6.0
@@ -142,20 +143,22 @@ class L1Augmentation:
         self.sigma_hat = np.zeros(2)
         self.u_ad = np.zeros(2)
         self.v_tilde = np.zeros(2)
-        self._sent: deque[tuple[float, NDArray, NDArray, NDArray]] = deque()
+        self._sent: deque[tuple[float, NDArray, NDArray, NDArray, NDArray]] = deque()
+        self.p_ref: NDArray[np.float64] | None = None  # ideal reference system (sigma = 0)
+        self.v_ref = np.zeros(2)
         self._t_last: float | None = None
         self.fallback = False
         self.reason = ""
 
-    def _applied(self, t: float) -> tuple[NDArray, NDArray, NDArray] | None:
+    def _applied(self, t: float) -> tuple[NDArray, NDArray, NDArray, NDArray] | None:
         """The set-point sent ``delay`` ago: what PX4 applies at ``t``."""
         d = self.design.delay
         while len(self._sent) > 1 and self._sent[1][0] <= t - d + 1e-9:
             self._sent.popleft()
         if not self._sent or self._sent[0][0] > t - d + 1e-9:
             return None
-        _, p, v, a = self._sent[0]
-        return p, v, a
+        _, p, v, a, a_nom = self._sent[0]
+        return p, v, a, a_nom
 
     def _fail(self, reason: str, p_d: NDArray) -> TrajectoryCommand:
         if not self.fallback:
@@ -185,9 +188,13 @@ class L1Augmentation:
         self._t_last = t
         if self.v_hat is None:
             self.v_hat = v.copy()
+        if self.p_ref is None:
+            self.p_ref, self.v_ref = x.copy(), v.copy()
         applied = self._applied(t)
+        if dt > 0.0 and applied is not None:
+            self._step_reference(dt, applied[0], applied[1], applied[3])
         if self.enabled and dt > 0.0 and applied is not None:
-            p_sp, v_sp, a_ff = applied
+            p_sp, v_sp, a_ff, _ = applied
             b = D.b
             a_model = b * (a_ff + D.K_v * (D.K_p * (p_sp - x) + v_sp - v))
             self.v_tilde = self.v_hat - v
@@ -207,10 +214,22 @@ class L1Augmentation:
                           a_d[2] if np.isfinite(a_d[2]) else math.nan])
         if not np.all(np.isfinite(a_cmd[:2])):
             return self._fail("nan output", p_d)
-        self._sent.append((t, p_d[:2].copy(), v_d[:2].copy(), a_cmd[:2].copy()))
-        if float(np.linalg.norm(p_d[:2] - x)) > D.e_max:
+        a_nom = np.array([a_d[0], a_d[1]]) / D.b
+        self._sent.append((t, p_d[:2].copy(), v_d[:2].copy(), a_cmd[:2].copy(), a_nom))
+        # divergence is measured against the ideal reference system driven by the same
+        # set-points, not against the set-point itself: a learnt table (ILC) legitimately
+        # leads the vehicle by metres (|G(j pi)| ~ 0.2 for eq. 9.12)
+        if float(np.linalg.norm(self.p_ref - x)) > D.e_max:
             return self._fail("diverging error", p_d)
         return TrajectoryCommand(p_d.copy(), v_d.copy(), a_cmd, True)
+
+    def _step_reference(self, dt: float, p_sp: NDArray, v_sp: NDArray, a_nom: NDArray) -> None:
+        """The ideal reference system (the reference model with sigma = 0, u_ad = 0) driven
+        by the applied set-point; semi-implicit Euler (stable for dt * b K_v < 2)."""
+        D = self.design
+        a = D.b * (a_nom + D.K_v * (D.K_p * (p_sp - self.p_ref) + v_sp - self.v_ref))
+        self.v_ref = self.v_ref + dt * a
+        self.p_ref = self.p_ref + dt * self.v_ref
 
     def status(self) -> dict[str, object]:
         """Internals for the FCC status and the log (JSON-friendly)."""
@@ -220,6 +239,7 @@ class L1Augmentation:
             "u_ad": self.u_ad.tolist(),  # low-pass filter state
             "v_hat": None if self.v_hat is None else self.v_hat.tolist(),
             "v_tilde": self.v_tilde.tolist(),
+            "p_ref": None if self.p_ref is None else self.p_ref.tolist(),
             "fallback": self.fallback,
             "reason": self.reason,
         }
