@@ -67,3 +67,22 @@ def test_unknown_controller_is_refused():
     a = InProcessArena("antx", seed=4)
     with pytest.raises(CommandError, match="controller 'pid': must be one of"):
         a.command(cmds.SelectController(name="pid"))
+
+
+def test_silc_learns_the_eight_on_the_l1_loop():
+    """§10.4.1: S-ILC on the L1-augmented loop converges (before: L1 fell back to PX4 hold
+    1.7 s into the first learnt trial, e_pos 81 -> 75 cm, then U_2 left the arena)."""
+    from pathlib import Path
+
+    from gcs.links import InProcessLink
+    from gcs.mission import load_mission
+    from gcs.runner import MissionRunner
+
+    m = load_mission(Path(__file__).resolve().parents[2] / "missions/eight_antx_silc_l1.yaml")
+    m = replace(m, learning=replace(m.learning, iterations=3))
+    world = InProcessArena("antx", m.arena, seed=0)
+    world.run(1.0)
+    res = MissionRunner(m, InProcessLink(world), progress=lambda s: None).run()
+    e = res.e_pos
+    assert world.fcc.controller.name == "l1"  # no fallback
+    assert e[0] > 0.7 and e[1] < 0.2 and e[2] < 0.05, e
