@@ -19,9 +19,8 @@ learning:                 # S-ILC on both drones, Table 9.1 parameters, t_ILC = 
   model: {source: thesis} # each vehicle's identified loop (eqs. 10.12 / 10.13)
 source:
   vehicle: antx
-  # §10.4.1 flies the source L1-augmented (controller: l1, which the FCC offers). Here the
-  # source flies stock PX4: S-ILC on the L1 loop does not converge yet (its closed loop is
-  # not the eq. 10.12 model the learning assumes); see docs/transfer.md.
+  # §10.4.1 flies the source L1-augmented: that is transfer_antx_l1_to_adam0.yaml. This
+  # file keeps the source on stock PX4, the baseline beside it (docs/transfer.md).
   controller: px4
   iterations: 5           # N_S: at most this many S-ILC trials ...
   e_pos_target: 0.05      # ... stopping once e_pos < 5 cm (Table 10.3)

@@ -32,11 +32,18 @@ The set-point link delay ``delay`` is known: the predictor uses the set-point se
 not mistaken for uncertainty. The caller may send the reference ``delay`` ahead (the
 eight-shape study does).
 
-:math:`p_s` solves the scalar Lyapunov equation :math:`-2a_s p_s = -1`;
-:math:`\\Gamma` is limited only by the sampling (the adaptation loop has natural frequency
-:math:`\\sqrt{\\Gamma p_s}`, kept well below the Nyquist rate), the robustness/performance
-trade-off is set by :math:`\\omega_c` against the loop delay
-(:math:`\\omega_c\\tau < \\pi/2` for the filtered loop).
+:math:`p_s` solves the scalar Lyapunov equation :math:`-2a_s p_s = -1`. The predictor
+error and the adaptation form the loop :math:`s^2 + a_s s + \\Gamma p_s`; :math:`\\Gamma`
+is set by its damping, not only by the sampling: with :math:`a_s = 10`,
+:math:`\\Gamma = 2\\cdot 10^4` (31.6 rad/s, :math:`\\zeta = 0.16`) :math:`\\hat\\sigma`
+oscillated at ~30 rad/s up to its projection bound in a SITL hover; the default
+:math:`4\\cdot 10^3` gives 14 rad/s at :math:`\\zeta = 0.35` (docs/adaptive.md, "ILC on
+the L1 loop"). The robustness/performance trade-off is set by :math:`\\omega_c` against
+the loop delay (:math:`\\omega_c\\tau < \\pi/2` for the filtered loop).
+
+The divergence check compares the vehicle with the *ideal reference system* (the reference
+model driven by the same applied set-points, :math:`\\sigma = 0`), not with the set-point:
+a learnt ILC table leads the vehicle by metres.
 
 Safety as in :mod:`fcc.adaptive.cascade`: the projection keeps ``|sigma_hat| <=
 sigma_max``, ``|u_ad| <= u_max``, and a latched fallback flag on NaN, estimate loss or a
@@ -85,7 +92,7 @@ class L1Design:
     K_v: float = 4.13
     K_d: float = 1.2
     a_s: float = 10.0
-    Gamma: float = 1000.0
+    Gamma: float = 4000.0
     omega_c: float = 8.0
     sigma_max: float = 8.0
     u_max: float = 6.0
