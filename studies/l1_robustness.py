@@ -3,7 +3,7 @@
 Usage::
 
     python -m studies.l1_robustness                  # 4 S-ILC trials, seed 0
-    python -m studies.l1_robustness --trials 3 --seed 1 --json out.json
+    python -m studies.l1_robustness --seeds 0 1 2 3 4 --json out.json   # spread
 
 For each loop (stock PX4, L1-augmented PX4) the eight-shape (``missions/eight_antx_silc.yaml``:
 Table 9.1's S-ILC, eq. 9.12) is learnt in-process on the nominal antx for ``--trials``
@@ -126,31 +126,59 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--trials", type=int, default=4, help="S-ILC learning trials (4)")
-    p.add_argument("--seed", type=int, default=0, help="arena seed (0)")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0],
+                   help="arena seeds (0); several: mean +- std over them")
     p.add_argument("--workers", type=int, default=1, help="parallel flights (1)")
     p.add_argument("--json", type=Path, default=None, help="also write the numbers here")
     a = p.parse_args(argv)
-    learnt = run_map(_learn, [("px4", a.trials, a.seed), ("l1", a.trials, a.seed)],
-                     workers=a.workers)
-    checks = [Check(L.controller, cond, L.U, a.seed) for L in learnt for cond in CONDITIONS]
-    e = run_map(fly_check, checks, workers=a.workers)
-    table = {L.controller: {"learning": L.e_pos} for L in learnt}
+    per_seed = {s: one_seed(a.trials, s, a.workers) for s in a.seeds}
+    for s, table in per_seed.items():
+        print(format_seed(table, a.trials, s))
+    if len(a.seeds) > 1:
+        print(format_spread(per_seed))
+    if a.json is not None:
+        a.json.parent.mkdir(parents=True, exist_ok=True)
+        a.json.write_text(json.dumps({str(s): t for s, t in per_seed.items()}, indent=1))
+        print(f"wrote {a.json}")
+    return 0
+
+
+def one_seed(trials: int, seed: int, workers: int) -> dict[str, dict]:
+    """``{controller: {"learning": [...], condition: e_pos}}`` for one seed."""
+    learnt = run_map(_learn, [("px4", trials, seed), ("l1", trials, seed)], workers=workers)
+    checks = [Check(L.controller, cond, L.U, seed) for L in learnt for cond in CONDITIONS]
+    e = run_map(fly_check, checks, workers=workers)
+    table: dict[str, dict] = {L.controller: {"learning": L.e_pos} for L in learnt}
     for c, v in zip(checks, e, strict=True):
         table[c.controller][c.condition] = v
-    print(f"learnt table u^L (S-ILC, {a.trials} trials on nominal antx, seed {a.seed}) flown "
-          "once per condition; e_pos [cm] (ratio to the nominal repeat)")
-    for L in learnt:
-        print(f"  learning on {L.controller}: " + ", ".join(f"{100 * x:.2f}" for x in L.e_pos))
-    print(f"{'condition':<10}{'stock PX4':>18}{'L1':>18}")
+    return table
+
+
+def format_seed(table: dict[str, dict], trials: int, seed: int) -> str:
+    out = [f"learnt table u^L (S-ILC, {trials} trials on nominal antx, seed {seed}) flown "
+           "once per condition; e_pos [cm] (ratio to the nominal repeat)"]
+    for k in ("px4", "l1"):
+        out.append(f"  learning on {k}: " + ", ".join(f"{100 * x:.2f}"
+                                                    for x in table[k]["learning"]))
+    out.append(f"{'condition':<10}{'stock PX4':>18}{'L1':>18}")
     for cond in CONDITIONS:
         row = [f"{100 * table[k][cond]:7.2f} ({table[k][cond] / table[k]['nominal']:4.2f})"
                for k in ("px4", "l1")]
-        print(f"{cond:<10}{row[0]:>18}{row[1]:>18}")
-    if a.json is not None:
-        a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(table, indent=1))
-        print(f"wrote {a.json}")
-    return 0
+        out.append(f"{cond:<10}{row[0]:>18}{row[1]:>18}")
+    return "\n".join(out)
+
+
+def format_spread(per_seed: dict[int, dict]) -> str:
+    out = [f"over seeds {list(per_seed)}: e_pos [cm] mean +- std (ratio to nominal, mean)",
+           f"{'condition':<10}{'stock PX4':>24}{'L1':>24}"]
+    for cond in CONDITIONS:
+        cells = []
+        for k in ("px4", "l1"):
+            v = np.array([t[k][cond] for t in per_seed.values()])
+            r = np.array([t[k][cond] / t[k]["nominal"] for t in per_seed.values()])
+            cells.append(f"{100 * v.mean():6.2f} +- {100 * v.std(ddof=1):4.2f} ({r.mean():4.2f})")
+        out.append(f"{cond:<10}{cells[0]:>24}{cells[1]:>24}")
+    return "\n".join(out)
 
 
 if __name__ == "__main__":
