@@ -4,6 +4,7 @@ Usage::
 
     python -m studies.l1_eight                 # nominal / perturbed x stock / L1
     python -m studies.l1_eight --laps 2 --mass-scale 1.3 --drag-scale 2 --no-figures
+    python -m studies.l1_eight --no-figures --spread 0 1 2 3 4 5   # + mean +- std over seeds
 
 The antx (base profile: m = 0.27 kg, c_D = 0.1) flies the eight-shape of eq. (9.13)
 (``x_d = sin(pi t)/2``, ``y_d = cos(pi t/2)``, ``z_d = -2``) for ``--laps`` periods of
@@ -154,6 +155,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--mass-scale", type=float, default=1.3, help="perturbed mass factor (1.3)")
     p.add_argument("--drag-scale", type=float, default=2.0, help="perturbed drag factor (2)")
     p.add_argument("--seed", type=int, default=1, help="simulation seed (1)")
+    p.add_argument("--spread", type=int, nargs="+", default=None, metavar="SEED",
+                   help="also fly these seeds and print mean +- std (e.g. 0 1 2 3 4 5)")
     p.add_argument("--workers", type=int, default=2, help="parallel runs (2)")
     p.add_argument("--out", type=Path, default=Path("runs/studies/l1_eight"),
                    help="directory for the PNG figure (runs/studies/l1_eight)")
@@ -178,7 +181,23 @@ def main(argv: list[str] | None = None) -> int:
     print(f"acceptance (L1 within 20 % of nominal, stock degrades more): {'yes' if ok else 'NO'}")
     if not a.no_figures:
         print(f"  wrote {save_figure(a.out, res)}")
+    if a.spread:
+        print(spread(a.spread, cases, a.workers))
     return 0
+
+
+def spread(seeds: list[int], cases: list[EightCase], workers: int) -> str:
+    """The four cases over ``seeds``: e_pos and the ratios, mean +- std."""
+    runs = [replace(c, seed=s) for s in seeds for c in cases]
+    e = np.array([r.e_pos for r in run_map(fly_eight, runs, workers=workers)]).reshape(
+        len(seeds), len(cases))
+    out = [f"over seeds {seeds}: e_pos [m] mean +- std"]
+    for k, c in enumerate(cases):
+        out.append(f"  {c.name:<18}{e[:, k].mean():.4f} +- {e[:, k].std(ddof=1):.4f}")
+    for name, i in (("stock", 0), ("L1", 2)):
+        r = e[:, i + 1] / e[:, i]
+        out.append(f"  {name} perturbed / nominal = {r.mean():.3f} +- {r.std(ddof=1):.3f}")
+    return "\n".join(out)
 
 
 if __name__ == "__main__":
