@@ -7,7 +7,7 @@ Usage::
 
 For each loop (stock PX4, L1-augmented PX4) the eight-shape (``missions/eight_antx_silc.yaml``:
 Table 9.1's S-ILC, eq. 9.12) is learnt in-process on the nominal antx for ``--trials``
-trials; the learnt table u^L = U_{N+1} (the update after the last trial) is then flown once,
+trials; the learnt table u^L (the update after the last trial, U_4 for 4 trials) is flown once,
 without learning, under conditions the learning never saw:
 
 * ``nominal``: the same vehicle (the repeatability of the learnt trial);
