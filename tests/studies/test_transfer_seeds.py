@@ -13,3 +13,12 @@ def test_summary_has_means_ratios_and_the_thesis():
     assert "nominal   0.0570 +- 0.0042 (thesis 0.0814)" in text
     assert "ratio to No TL 7.0500 +- 0.4950 % (thesis 11.2 %)" in text
     assert "uncertain" not in text and "[3, 3]" in text
+
+
+def test_the_l1_source_learns_and_its_table_transfers():
+    """§10.4 as the thesis flies it: the source on L1 (in-process, seed 0)."""
+    from studies.transfer_seeds import MISSIONS, fly
+
+    r = fly(MISSIONS[1], 0)  # transfer_antx_l1_to_adam0.yaml
+    assert len(r["source"]) == 3 and r["source"][-1] < 0.05, r["source"]  # 0.8084 0.1649 0.0441
+    assert r["nominal_ratio"] < 0.2 and r["no_tl"] > 0.7, r  # 7.4 % of No TL
