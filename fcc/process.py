@@ -40,10 +40,12 @@ from learnfly import messages as msg
 from learnfly.clock import SimClock
 from learnfly.commands import CommandError
 from learnfly.payloads import PayloadError
+from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
 log = logging.getLogger("fcc")
 LOOP_PERIOD = 0.004  # s of wall time
+FCU_SILENT_WALL = 3.0  # s of wall without a new FCU stamp: the FCU is gone too
 
 
 class FccProcess:
@@ -104,11 +106,20 @@ class FccProcess:
         fcu = MavsdkExecutor(system, on_refused=self.core.events.append)
         log.info("FCU connected")
         next_status = 0.0
+        parent = ParentWatch(a.parent_pid) if a.parent_pid is not None else None
+        orphan, next_look, last_stamp, stamp_wall = OrphanExit(), 0.0, None, time.monotonic()
         try:
             while not self.stop.is_set():
                 stamp = fcu_time(tel)  # the FCU's clock: it runs on when the mocap pauses
                 if stamp is not None:
                     self.clock.observe(stamp)
+                    if stamp != last_stamp:
+                        last_stamp, stamp_wall = stamp, time.monotonic()
+                if parent is not None and time.monotonic() >= next_look:
+                    next_look = time.monotonic() + 0.25
+                    if parent.gone() and self._orphan_done(
+                            orphan, parent.pid, time.monotonic() - stamp_wall):
+                        break
                 t = self.clock.now()
                 self._drain(t)
                 if math.isfinite(t):
@@ -135,6 +146,22 @@ class FccProcess:
             session.close()
             mavsdk.destroy()
         return 0
+
+    def _orphan_done(self, orphan: OrphanExit, pid: int, fcu_silent: float) -> bool:
+        """The spawning gcs is gone: the GCS-lost hold and land run as for a lost link;
+        exit once the FCU reports the vehicle disarmed on the ground, or has been silent
+        for ``FCU_SILENT_WALL`` (it is gone too), at the latest after ``orphan.max_wall``."""
+        if math.isnan(orphan.since):
+            log.warning("the gcs that started this fcc (pid %d) is gone: holding and landing "
+                        "as for a lost GCS link, then exiting", pid)
+        fcu = self.core.fcu
+        grounded = (not fcu.armed and not fcu.in_air) or fcu_silent > FCU_SILENT_WALL
+        done = orphan.update(time.monotonic(), grounded)
+        if done:
+            log.warning("exiting: the gcs is gone and %s", "the FCU is silent" if
+                        fcu_silent > FCU_SILENT_WALL else "the vehicle is disarmed on the "
+                        "ground" if grounded else f"{orphan.max_wall:g} s of wall passed")
+        return done
 
     def _drain(self, t: float) -> None:
         while True:
@@ -177,6 +204,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="s of sim time without GCS messages before landing")
     p.add_argument("--connect-timeout", type=float, default=30.0,
                    help="wall s to wait for the FCU")
+    add_parent_option(p)
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
     a = p.parse_args(argv)
     if a.zenoh_connect is None:

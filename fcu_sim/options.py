@@ -10,6 +10,7 @@ import math
 
 from fcu_sim.geofence import Geofence
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
+from learnfly.supervision import add_parent_option
 
 MAX_TELEMETRY_HZ = 250.0  # the I/O rate: the telemetry is never faster than the links
 
@@ -78,6 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--duration", type=_positive, default=None,
                    help="exit after this many seconds of sim time (default: run until "
                         "SIGINT/SIGTERM)")
+    add_parent_option(g)
     g.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="set a PX4 parameter at start (repeatable)")
     g.add_argument("--setpoint-delay", default="0", metavar="S|vehicle",

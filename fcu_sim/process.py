@@ -27,6 +27,8 @@ from fcu_sim.mavlink.link import LinkError, UdpLink
 from fcu_sim.mavlink.signing import SigningKeyError, load_key
 from fcu_sim.telemetry_digest import digest
 from fcu_sim.zenoh_out import ZenohOut
+from learnfly.px4 import LandedState
+from learnfly.supervision import OrphanExit, ParentWatch
 
 log = logging.getLogger("fcu-sim")
 IO_PERIOD = 0.004  # s of sim time: link polling, telemetry, truth (250 Hz)
@@ -170,8 +172,14 @@ class FcuSimProcess:
         sim_start = sim.t
         log.info("running %s (sysid %d) at speed %g", a.vehicle, self.sysid, a.speed)
         end = math.inf if a.duration is None else sim.t + a.duration
+        parent = ParentWatch(a.parent_pid) if a.parent_pid is not None else None
+        orphan, next_look = OrphanExit(), 0.0
         while not self.stop and sim.t < end - 1e-9:
             now = time.monotonic()
+            if parent is not None and now >= next_look:
+                next_look = now + 0.25
+                if parent.gone() and self._orphan_done(orphan, now, parent.pid):
+                    break
             lag = pacer.lag(now, sim.t)
             if lag >= sim.dt:
                 sim.run(min(lag, MAX_CHUNK, end - sim.t))
@@ -210,6 +218,21 @@ class FcuSimProcess:
             log.info("summary: %s link %s%s", link.name, dict(link.counters),
                      f" signing {link.signing_counters}" if link.checker else "")
         return 0
+
+    def _orphan_done(self, orphan: OrphanExit, wall: float, pid: int) -> bool:
+        """The spawning gcs is gone: exit once the vehicle is disarmed on the ground (the
+        FCC lands it, or the FCU's own failsafes do), at the latest after
+        ``orphan.max_wall``."""
+        first = math.isnan(orphan.since)
+        grounded = not self.sim.armed and self.sim.landed_state == LandedState.ON_GROUND
+        if first:
+            log.warning("the gcs that started this fcu-sim (pid %d) is gone: exiting once the "
+                        "vehicle is disarmed on the ground", pid)
+        done = orphan.update(wall, grounded)
+        if done:
+            log.warning("exiting: the gcs is gone and %s", "the vehicle is disarmed on the "
+                        "ground" if grounded else f"{orphan.max_wall:g} s of wall time passed")
+        return done
 
     def close(self) -> None:
         self.stop = True

@@ -33,6 +33,7 @@ def _link(args: argparse.Namespace, default: str = "attach"):
     return LinkOptions(kind=kind, speed=getattr(args, "speed", 1.0),
                        instance=getattr(args, "instance", 0),
                        zenoh_port=getattr(args, "zenoh_port", 7447),
+                       api_port=getattr(args, "api_port", None),
                        fcu_extra=tuple(getattr(args, "fcu_arg", ())))
 
 
@@ -100,6 +101,9 @@ def _link_arguments(p: argparse.ArgumentParser, inprocess_help: str) -> None:
     p.add_argument("--instance", type=int, default=0, help="fcu-sim instance (ports)")
     p.add_argument("--zenoh-port", type=int, default=7447,
                    help="the GCS listens on tcp/127.0.0.1:PORT; fcu-sim and fcc connect")
+    p.add_argument("--api-port", type=int, default=None, metavar="PORT",
+                   help="with --spawn: the MAVLink API link's UDP port (fcu-sim sends there, "
+                        "the FCC listens; default 14540 + instance)")
     p.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                    help="extra fcu-sim argument with --spawn, e.g. --fcu-arg=--gcs-port=14551")
 
@@ -124,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--seed", type=int, default=0)
     up.add_argument("--instance", type=int, default=0)
     up.add_argument("--zenoh-port", type=int, default=7447)
+    up.add_argument("--api-port", type=int, default=None, metavar="PORT",
+                    help="the MAVLink API link's UDP port (default 14540 + instance)")
     up.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                     help="extra fcu-sim argument, e.g. --fcu-arg=--param=MPC_XY_P=1.2")
     up.set_defaults(fn=_up)

@@ -1,6 +1,14 @@
-"""Starts and stops the other processes of a SITL flight: the arena's mocap system and
-Zenoh hub (``gcs mocap``), the autopilot (``fcu-sim``) and the companion computer
-(``fcc``), each with its log in the run directory. The GCS runs in the calling process."""
+"""Starts, watches and stops the other processes of a SITL flight: the arena's mocap
+system and Zenoh hub (``gcs mocap``), the autopilot (``fcu-sim``) and the companion
+computer (``fcc``), each with its log in the run directory. The GCS runs in the calling
+process.
+
+Supervision (issue 14, item 4): :meth:`Launcher.start` starts a watcher thread that polls
+the children every 0.25 s and prints one line naming a dead one at once (``gcs: fcu_sim
+(pid 123) killed by SIGKILL``); :meth:`Launcher.check` then raises
+:class:`gcs.process.ArenaLostError` in the mission's thread. Every child gets
+``--parent-pid`` (this process) and exits by itself, after landing, if the GCS dies.
+"""
 
 from __future__ import annotations
 
@@ -10,9 +18,12 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from learnfly.supervision import describe_exit
 
 log = logging.getLogger("gcs")
 
@@ -36,8 +47,12 @@ class Launcher:
     instance: int = 0
     zenoh: str = "tcp/127.0.0.1:7447"
     fcu_extra: list[str] = field(default_factory=list)
+    api_port: int | None = None  # the FCC listens, fcu-sim sends (default 14540 + instance)
     arena: str = "flyart"
     children: list[Spawned] = field(default_factory=list)
+    dead: Spawned | None = None  # the first child found dead by the watcher
+    say: object = None  # callable(text) for the one-line death notice (default: stderr)
+    _stop_watch: threading.Event = field(default_factory=threading.Event)
 
     def _spawn(self, name: str, args: list[str]) -> Spawned:
         path = self.run_dir / f"{name}.log"
@@ -50,33 +65,56 @@ class Launcher:
         self.children.append(child)
         return child
 
+    @property
+    def _parent(self) -> list[str]:
+        """Every child exits (after landing) when this process dies: ``--parent-pid``."""
+        return ["--parent-pid", str(os.getpid())]
+
     def start(self) -> Launcher:
         self._spawn("mocap", ["gcs.mocap_process", "--arena", self.arena, "--listen",
                               self.zenoh, "--vehicle", self.vehicle, "--seed",
-                              str(self.seed + 1)])
+                              str(self.seed + 1), *self._parent])
+        api = self.api_port if self.api_port is not None else 14540 + self.instance
         fcu = ["fcu_sim", "--vehicle", self.vehicle, "--instance", str(self.instance),
+               "--api-port", str(api),
                "--speed", f"{self.speed:g}", "--seed", str(self.seed), "--vision", "mavlink",
                "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle",
-               "--name", self.vehicle, *self.fcu_extra]
+               "--name", self.vehicle, *self._parent, *self.fcu_extra]
         if self.profile:
             fcu += ["--profile", self.profile]
         self._spawn("fcu_sim", fcu)
         self._spawn("fcc", ["fcc.process", "--vehicle", self.vehicle, "--fcu",
-                            f"udpin://127.0.0.1:{14540 + self.instance}", "--zenoh-connect",
-                            self.zenoh, "--speed", f"{self.speed:g}"])
+                            f"udpin://127.0.0.1:{api}", "--zenoh-connect",
+                            self.zenoh, "--speed", f"{self.speed:g}", *self._parent])
         (self.run_dir / "pids.json").write_text(json.dumps(
             {c.name: c.proc.pid for c in self.children} | {"gcs": os.getpid()}))
+        threading.Thread(target=self._watch, name="launcher-watch", daemon=True).start()
         return self
 
+    def _watch(self) -> None:
+        while not self._stop_watch.wait(0.25):
+            for c in self.children:
+                if c.proc.poll() is not None and not self._stop_watch.is_set():
+                    self.dead = c
+                    say = self.say or (lambda text: print(text, file=sys.stderr, flush=True))
+                    say(f"gcs: {c.name} (pid {c.proc.pid}) {describe_exit(c.proc.returncode)}"
+                        f"; its log: {c.log_path}")
+                    return
+
     def check(self) -> None:
-        """Raise if a child died, with the end of its log."""
+        """Raise :class:`gcs.process.ArenaLostError` if a child died (the end of its log
+        is in the message when it died within its first minute: a start-up failure)."""
+        from gcs.process import ArenaLostError
+
         for c in self.children:
             if c.proc.poll() is not None:
-                tail = c.log_path.read_text()[-2000:]
-                raise RuntimeError(f"{c.name} exited with code {c.proc.returncode}; the end "
-                                   f"of {c.log_path}:\n{tail}")
+                text = f"{c.name} (pid {c.proc.pid}) {describe_exit(c.proc.returncode)}"
+                if c.proc.returncode > 0:
+                    text += f"; the end of {c.log_path}:\n{c.log_path.read_text()[-2000:]}"
+                raise ArenaLostError(c.name, text)
 
     def stop(self, timeout: float = 10.0) -> None:
+        self._stop_watch.set()
         for c in reversed(self.children):
             if c.proc.poll() is None:
                 c.proc.send_signal(signal.SIGTERM)

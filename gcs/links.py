@@ -36,6 +36,7 @@ class LinkOptions:
     speed: float = 1.0  # sim time / wall time (processes only)
     instance: int = 0  # fcu-sim instance (MAVLink ports)
     zenoh_port: int = 7447
+    api_port: int | None = None  # MAVLink API link (default 14540 + instance)
     fcu_extra: tuple[str, ...] = field(default_factory=tuple)
     wait: float = 60.0  # wall s to wait for the vehicle
     truth_hz: float = 250.0  # in-process truth logging rate
@@ -116,6 +117,7 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
             run_dir.mkdir(parents=True, exist_ok=True)
             launcher = Launcher(run_dir, vehicle, profile, opts.speed, seed, opts.instance,
                                 zenoh=opts.zenoh, fcu_extra=list(opts.fcu_extra),
+                                api_port=opts.api_port,
                                 arena=arena.source).start()
         node = GcsNode(arena, vehicle, speed=opts.speed, flightlog=flog,
                        connect=[opts.zenoh]).start()
@@ -128,7 +130,7 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
             if time.monotonic() - t0 > opts.wait:
                 raise RuntimeError("no world truth or FCC status: are gcs mocap, fcu-sim and "
                                    "fcc running (or use --spawn)?")
-        link = ZenohLink(node)
+        link = ZenohLink(node, watch=launcher.check if launcher is not None else None)
         link.launcher = launcher
         link.advance(1.0)  # mocap flows, the FCU's estimator converges on the vision
         yield link

@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import signal
 import sys
 import threading
+import time
 
 import numpy as np
 
@@ -22,6 +24,7 @@ from gcs.mocap import MocapEmulator, TruthSample
 from learnfly import keys
 from learnfly import messages as msg
 from learnfly.config import ConfigError
+from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
 log = logging.getLogger("mocap")
@@ -39,6 +42,7 @@ class MocapNode:
                           for i, b in enumerate(bodies)}
         self.vehicle_of = bodies
         self.published = 0
+        self.truth_wall = time.monotonic()  # wall time of the newest truth sample
         self._lock = threading.Lock()
 
     def start(self) -> MocapNode:
@@ -60,6 +64,7 @@ class MocapNode:
             if m is None:
                 return
             t = m["t"]
+            self.truth_wall = time.monotonic()
             with self._lock:
                 emu.on_truth(body, TruthSample(t, np.array(m["position"]),
                                                np.array(m["quaternion"])))
@@ -76,6 +81,25 @@ class MocapNode:
         self.session.close()
 
 
+TRUTH_SILENT_WALL = 3.0  # s of wall without truth: fcu-sim is gone
+
+
+def _wait_orphan(node: MocapNode, parent: ParentWatch, stop: threading.Event) -> None:
+    """Run until stopped, or until the spawning gcs is gone and the truth has stopped (the
+    cameras stream while the FCC lands the vehicle; fcu-sim exits after the landing)."""
+    orphan = OrphanExit()
+    while not stop.wait(0.25):
+        if parent.gone():
+            if math.isnan(orphan.since):
+                log.warning("the gcs that started this mocap (pid %d) is gone: exiting when "
+                            "the truth stops", parent.pid)
+            silent = time.monotonic() - node.truth_wall > TRUTH_SILENT_WALL
+            if orphan.update(time.monotonic(), silent):
+                log.warning("exiting: the gcs is gone and %s", "the truth stopped" if silent
+                            else f"{orphan.max_wall:g} s of wall passed")
+                return
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="gcs mocap", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -85,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--vehicle", action="append", default=None,
                    help="track only these vehicles (default: every body of the arena)")
     p.add_argument("--seed", type=int, default=1)
+    add_parent_option(p)
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
     a = p.parse_args(argv)
     logging.basicConfig(level=a.log_level, stream=sys.stderr,
@@ -98,7 +123,10 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    stop.wait()
+    if a.parent_pid is None:
+        stop.wait()
+    else:
+        _wait_orphan(node, ParentWatch(a.parent_pid), stop)
     log.info("stopping; %d poses published", node.published)
     node.close()
     return 0

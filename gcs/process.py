@@ -30,6 +30,15 @@ from learnfly.transport import DEFAULT_ENDPOINT, open_session
 log = logging.getLogger("gcs")
 
 
+class ArenaLostError(RuntimeError):
+    """A part of the arena stopped answering (a process died, or its messages stopped):
+    the message names it; :attr:`who` is ``fcu_sim``, ``fcc`` or ``mocap``."""
+
+    def __init__(self, who: str, text: str):
+        super().__init__(text)
+        self.who = who
+
+
 class GcsNode:
     """One vehicle's arena link: truth and mocap in, commands out, status / set-points in."""
 
@@ -47,6 +56,7 @@ class GcsNode:
         self.frames: deque = deque(maxlen=200_000)
         self.status: dict = {}
         self.status_time = -math.inf
+        self.truth_flags = 0  # the newest truth's flags (bit 0: on the ground)
         self.truth_count = 0
         self.telemetry_count = 0
         self.heartbeat = True
@@ -98,6 +108,7 @@ class GcsNode:
             return
         t = m["t"]
         self.clock.observe(t)
+        self.truth_flags = int(m["flags"])
         self.truth_count += 1
         if self.log is not None:
             with self._lock:
@@ -168,10 +179,34 @@ class GcsNode:
 
 
 class ZenohLink:
-    """:class:`gcs.runner.ArenaLink` over a :class:`GcsNode`."""
+    """:class:`gcs.runner.ArenaLink` over a :class:`GcsNode`.
 
-    def __init__(self, node: GcsNode):
+    :meth:`advance` supervises the arena while it waits: ``watch()`` (the launcher's check
+    of its children) is called every 0.1 s of wall time, and it raises
+    :class:`ArenaLostError` when the sim time has not moved for ``truth_silent`` wall seconds
+    (fcu-sim is gone) or the FCC's status is ``status_silent`` sim seconds old (the FCC is
+    gone), so that no wait lasts forever."""
+
+    def __init__(self, node: GcsNode, watch=None, truth_silent: float = 5.0,
+                 status_silent: float = 2.0):
         self.node = node
+        self.watch = watch
+        self.truth_silent = truth_silent
+        self.status_silent = status_silent
+
+    def check(self) -> None:
+        """Raise :class:`ArenaLostError` (or the watcher's error) if the arena is lost."""
+        if self.watch is not None:
+            self.watch()
+        silent = self.node.clock.silent_for()
+        if silent > self.truth_silent:
+            raise ArenaLostError("fcu_sim", f"no world truth for {silent:.1f} s of wall time "
+                                 f"(sim time stopped at {self.now():.2f} s): is fcu-sim "
+                                 "running?")
+        age = self.now() - self.node.status_time
+        if self.node.status and age > self.status_silent:
+            raise ArenaLostError("fcc", f"no FCC status for {age:.1f} s of sim time (at "
+                                 f"{self.now():.2f} s): is the fcc running?")
 
     def now(self) -> float:
         return self.node.clock.now()
@@ -183,7 +218,11 @@ class ZenohLink:
         if seconds <= 0:
             return
         end = self.now() + seconds
+        next_check = 0.0
         while self.now() < end:
+            if time.monotonic() >= next_check:
+                next_check = time.monotonic() + 0.1
+                self.check()
             time.sleep(min(0.01, max((end - self.now()) / self.node.speed, 0.0005)))
 
     def frames_since(self, t0: float) -> tuple[np.ndarray, np.ndarray]:

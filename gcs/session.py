@@ -106,6 +106,7 @@ def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
     """``gcs fly``: one learning mission; the exit code (0 done, 1 aborted, 2 refused,
     130 interrupted)."""
     from gcs.mission import load_mission
+    from gcs.process import ArenaLostError
     from gcs.review import review
     from gcs.runner import MissionAbortedError, MissionRunner
 
@@ -126,6 +127,11 @@ def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
                 print("gcs fly: interrupted: landing", file=sys.stderr)
                 _land_quietly(runner)
                 return 130
+            except ArenaLostError as exc:
+                print(f"gcs fly: arena lost: {exc}", file=sys.stderr)
+                s.flog.event(arena_link.now(), f"arena lost: {exc}", level="error")
+                _land_after_loss(arena_link, exc.who)
+                return 1
             except MissionAbortedError as exc:
                 print(f"gcs fly: mission aborted: {exc}; landing", file=sys.stderr)
                 s.flog.event(arena_link.now(), f"aborted: {exc}", level="error")
@@ -140,18 +146,56 @@ def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
 
 
 def _land_quietly(runner) -> None:
+    from gcs.process import ArenaLostError
     from gcs.runner import MissionAbortedError
 
     try:
         runner.land()
-    except (MissionAbortedError, KeyboardInterrupt):
+    except (MissionAbortedError, ArenaLostError, KeyboardInterrupt):
         pass
+
+
+LOSS_LAND_WALL = 20.0  # s of wall the landing after a lost process may take
+# s of sim time for the FCU's vision-loss landing from 2 m: EKF2_NOAID_TOUT 1 s, the
+# descent at MPC_LAND_SPEED ~0.7 m/s, the land detector and the auto-disarm
+FAILSAFE_LAND_SIM = 8.0
+
+
+def _land_after_loss(link, who: str, wall: float = LOSS_LAND_WALL) -> None:
+    """Land through what is left after ``who`` died, bounded in wall time: the FCC if it
+    lives (a mocap loss: LAND; the FCU would also descend on its own when the vision
+    stops), else the FCU's own failsafes (the FCC died: offboard and vision lost -> land),
+    watched on the truth's on-ground flag. With fcu-sim gone there is nothing to land."""
+    from learnfly import commands as cmds
+
+    if who == "fcu_sim":
+        print("gcs: fcu-sim is gone with the simulated vehicle: nothing to land",
+              file=sys.stderr)
+        return
+    if who != "fcc":
+        link.command(cmds.Land())
+    how = "the FCU's failsafe" if who == "fcc" else "the FCC (LAND)"
+    end = time.monotonic() + wall
+    while time.monotonic() < end:
+        if link.node.clock.silent_for() > 1.0:  # the Zenoh hub died with the mocap
+            blind = min(wall, FAILSAFE_LAND_SIM / link.node.speed)
+            print(f"gcs: no truth (the Zenoh hub is gone): the FCU lands on its vision-loss "
+                  f"failsafe; stopping the arena in {blind:.1f} s", file=sys.stderr)
+            time.sleep(blind)  # nothing to observe: give the failsafe its sim time
+            return
+        if link.node.truth_flags & 1:
+            print(f"gcs: landed through {how} at sim {link.now():.2f} s", file=sys.stderr)
+            return
+        time.sleep(0.1)
+    print(f"gcs: not on the ground {wall:g} s after {who} died (through {how}); "
+          "stopping the arena", file=sys.stderr)
 
 
 def transfer(mission_file: str, link: LinkOptions, seed: int | None = None,
              out: str | None = None) -> int:
     """``gcs transfer``: the two-drone transfer mission (thesis §10.4), one arena per phase
     (the source's seed, then ``seed + 1`` for every target case)."""
+    from gcs.process import ArenaLostError
     from gcs.runner import MissionAbortedError
     from gcs.transfer_mission import load_transfer_mission
     from gcs.transfer_review import review_transfer
@@ -175,7 +219,7 @@ def transfer(mission_file: str, link: LinkOptions, seed: int | None = None,
 
         try:
             run = TransferRunner(tm, open_arena, flightlog=s.flog, seed=seed).run()
-        except MissionAbortedError as exc:
+        except (MissionAbortedError, ArenaLostError) as exc:
             print(f"gcs transfer: mission aborted: {exc}", file=sys.stderr)
             return 1
         except KeyboardInterrupt:
@@ -199,6 +243,7 @@ def up(vehicle: str, profile: str | None, arena_name: str, link: LinkOptions,
     from dataclasses import replace
 
     from gcs.arena import load_arena
+    from gcs.process import ArenaLostError
 
     arena = load_arena(arena_name)
     link = replace(link, kind="spawn")
@@ -221,6 +266,10 @@ def up(vehicle: str, profile: str | None, arena_name: str, link: LinkOptions,
                     time.sleep(1.0)
             except KeyboardInterrupt:
                 print("\ngcs up: stopping")
+            except ArenaLostError as exc:
+                print(f"\ngcs up: arena lost: {exc}", file=sys.stderr)
+                _land_after_loss(arena_link, exc.who)
+                return 1
     return 0
 
 

@@ -37,6 +37,11 @@ class SimClock:
             self._last = max(self._last, self._stamp + dt * self.speed)
             return self._last
 
+    def silent_for(self) -> float:
+        """Wall seconds since the newest stamp arrived (0 before the first one)."""
+        with self._lock:
+            return 0.0 if self._stamp == -math.inf else time.monotonic() - self._wall
+
     @property
     def started(self) -> bool:
         return self._stamp > -math.inf

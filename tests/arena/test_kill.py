@@ -24,21 +24,21 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 from gcs.flightlog import read_log  # noqa: E402
+from tests.ports import ArenaPorts  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 OFFBOARD, LOITER, LAND = 393216, 50593792, 100925440
 
 
-def _fly(tmp_path: Path, instance: int):
-    gcs_port = 15500 + instance
+def _fly(tmp_path: Path):
+    ports = ArenaPorts.probe()
     run = tmp_path / "run"
     proc = subprocess.Popen(
         [sys.executable, "-m", "gcs.cli", "fly", "missions/eight_antx_silc.yaml", "--spawn",
-         "--speed", "2", "--instance", str(instance), "--zenoh-port", str(7447 + instance),
-         "--out", str(run), f"--fcu-arg=--gcs-port={gcs_port}"],
+         "--speed", "2", *ports.gcs_args(), "--out", str(run)],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    mav = mavutil.mavlink_connection(f"udpin:127.0.0.1:{gcs_port}", source_system=250)
+    mav = mavutil.mavlink_connection(f"udpin:127.0.0.1:{ports.gcs}", source_system=250)
     return proc, run, mav
 
 
@@ -99,7 +99,7 @@ def _cleanup(run: Path, proc) -> None:
 
 @pytest.mark.timeout(200)
 def test_kill_gcs_mid_flight_fcc_holds_then_lands(tmp_path):
-    proc, run, mav = _fly(tmp_path, 83)
+    proc, run, mav = _fly(tmp_path)
     try:
         _wait_line(proc, "trial j = 0: flying", 90.0)
         time.sleep(1.0)
@@ -139,7 +139,7 @@ def test_kill_gcs_mid_flight_fcc_holds_then_lands(tmp_path):
 
 @pytest.mark.timeout(200)
 def test_kill_fcc_mid_flight_fcu_failsafe_lands(tmp_path):
-    proc, run, mav = _fly(tmp_path, 85)
+    proc, run, mav = _fly(tmp_path)
     try:
         lines = _wait_line(proc, "trial j = 0: flying", 90.0)
         pids = json.loads((run / "pids.json").read_text())

@@ -15,7 +15,6 @@ from gcs.process import GcsNode, ZenohLink
 from learnfly import commands as cmds
 from learnfly.trajectory import EightShape
 
-INSTANCE = 81  # tests/fcu_sim/mavlink uses 11-61; tests/arena 81-89
 SPEED = 2.0
 
 
@@ -30,11 +29,10 @@ def until(link, predicate, timeout: float) -> bool:
 
 
 @pytest.mark.timeout(240)
-def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, capsys):
-    zenoh = f"tcp/127.0.0.1:{7447 + INSTANCE}"
+def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, arena_ports):
+    zenoh = arena_ports.endpoint
     flog = FlightLog(tmp_path).open()
-    launcher = Launcher(tmp_path, "antx", speed=SPEED, instance=INSTANCE, zenoh=zenoh,
-                        fcu_extra=["--gcs-port", str(15500 + INSTANCE)])
+    launcher = Launcher(tmp_path, "antx", speed=SPEED, **arena_ports.launcher_kw())
     node = GcsNode(load_arena("flyart"), "antx", speed=SPEED, flightlog=flog, connect=[zenoh])
     try:
         launcher.start()

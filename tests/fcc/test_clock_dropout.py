@@ -23,7 +23,6 @@ from learnfly import keys
 from learnfly import messages as msg
 from learnfly.transport import open_session
 
-INSTANCE = 89  # tests/arena and tests/fcc three-process runs: 81-89
 SPEED = 2.0
 T_DROP, DROP = 45.0, 0.5  # s of sim time: the occlusion in the arena file
 T_ILC = 0.05
@@ -49,12 +48,11 @@ def _arena_file(tmp_path):
 
 
 @pytest.mark.timeout(240)
-def test_setpoints_stream_through_a_mocap_dropout(tmp_path):
+def test_setpoints_stream_through_a_mocap_dropout(tmp_path, arena_ports):
     arena_path = _arena_file(tmp_path)
-    zenoh = f"tcp/127.0.0.1:{7447 + INSTANCE}"
-    launcher = Launcher(tmp_path, "antx", speed=SPEED, instance=INSTANCE, zenoh=zenoh,
-                        arena=str(arena_path),
-                        fcu_extra=["--gcs-port", str(15500 + INSTANCE)])
+    zenoh = arena_ports.endpoint
+    launcher = Launcher(tmp_path, "antx", speed=SPEED, arena=str(arena_path),
+                        **arena_ports.launcher_kw())
     node = GcsNode(load_arena(str(arena_path)), "antx", speed=SPEED, connect=[zenoh])
     lock = threading.Lock()
     sp_t: list[float] = []

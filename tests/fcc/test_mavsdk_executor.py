@@ -23,8 +23,8 @@ from pymavlink import mavutil  # noqa: E402
 from fcc import actions as act  # noqa: E402
 from fcc import mavlink_encoding as enc  # noqa: E402
 from fcc.mavsdk_executor import MavsdkExecutor, fcu_time, read_fcu  # noqa: E402
+from tests.ports import free_port  # noqa: E402
 
-PORT = 14540 + 93  # tests/fcc: instance 93
 NAN = math.nan
 CASES = [
     act.PositionSetpoint((1.0, -0.5, -2.0), yaw=0.3),
@@ -60,9 +60,12 @@ def _matches(expected, msg) -> bool:
 
 @pytest.fixture
 def autopilot():
-    """A pymavlink autopilot (sysid 1, comp 1) heartbeating to the FCC's MAVSDK port."""
-    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{PORT}", source_system=1,
+    """A pymavlink autopilot (sysid 1, comp 1) heartbeating to the FCC's MAVSDK port (a
+    free one: ``autopilot.port_for_mavsdk``)."""
+    port = free_port()
+    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,
                                       source_component=1)
+    conn.port_for_mavsdk = port
     stop = threading.Event()
 
     def beat() -> None:
@@ -85,7 +88,7 @@ def test_mavsdk_sends_what_the_encoding_says(autopilot):
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
     ex = None
     try:
-        mavsdk.add_any_connection(f"udpin://127.0.0.1:{PORT}")
+        mavsdk.add_any_connection(f"udpin://127.0.0.1:{autopilot.port_for_mavsdk}")
         system = mavsdk.first_autopilot(10.0)
         assert system is not None
         ex = MavsdkExecutor(system)

@@ -1,8 +1,11 @@
-"""Fixtures: a real ``fcu-sim`` subprocess per test, on its own ``--instance``.
+"""Fixtures: a real ``fcu-sim`` subprocess per test, on ports the OS says are free.
 
-Each test module picks distinct instances (see ``INSTANCES`` in each file) so that
-``pytest -n 2`` can run them side by side. The process is stopped with SIGINT and must exit
-0; its stderr is kept for assertions and printed on failure.
+The ``--instance`` a test passes only sets the system id (1 + i) and the Zenoh name
+(``<vehicle>_i``); every UDP port comes from :class:`tests.ports.ArenaPorts` (``sim.ports``:
+the API link where a client listens is ``sim.ports.api``, the GCS link ``sim.ports.gcs``
+unless the test passes ``--gcs-port``), so two suites on one host never collide. The
+process is stopped with SIGINT and must exit 0; its stderr is kept for assertions and
+printed on failure.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.ports import ArenaPorts
+
 os.environ.setdefault("MAVLINK20", "1")
 
 REPO = Path(__file__).resolve().parents[3]
@@ -24,7 +29,9 @@ REPO = Path(__file__).resolve().parents[3]
 class FcuSim:
     def __init__(self, instance: int, args: list[str], log_path: Path):
         self.instance = instance
-        self.args = args
+        self.ports = ArenaPorts.probe()
+        own_gcs = "--gcs-port" in args or any(a.startswith("--gcs-port=") for a in args)
+        self.args = self.ports.fcu_args(gcs=not own_gcs) + args
         self.log_path = log_path
         self.proc: subprocess.Popen | None = None
 

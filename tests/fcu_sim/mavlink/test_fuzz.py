@@ -18,16 +18,17 @@ from learnfly.payloads import decode
 from learnfly.transport import open_session
 from tests.fcu_sim.mavlink.fuzz import Fuzzer
 from tests.fcu_sim.mavlink.mav import OFFBOARD, Client, hold_stream, take_off
+from tests.ports import zenoh_endpoint
 
 INSTANCE = 25
-ZENOH = f"tcp/127.0.0.1:{7900 + INSTANCE}"
 N_DATAGRAMS = 20_000  # each one a frame, a broken frame, noise, or several frames
 SEED = 20261212
 
 
 @pytest.mark.timeout(150)
 def test_fuzz_while_hovering_in_offboard(fcu_sim):
-    session = open_session(listen=[ZENOH])
+    zenoh = zenoh_endpoint()
+    session = open_session(listen=[zenoh])
     truth: list[tuple[float, np.ndarray]] = []
     lock = threading.Lock()
 
@@ -38,8 +39,8 @@ def test_fuzz_while_hovering_in_offboard(fcu_sim):
 
     sub = session.declare_subscriber(keys.truth_key(f"antx_{INSTANCE}"), on_truth)
     try:
-        sim = fcu_sim(INSTANCE, "--speed", "2", "--seed", "9", "--zenoh-connect", ZENOH)
-        c = Client(INSTANCE)
+        sim = fcu_sim(INSTANCE, "--speed", "2", "--seed", "9", "--zenoh-connect", zenoh)
+        c = Client(INSTANCE, port=sim.ports.api)
         take_off(c, 2.0)
         hover = list(c.local_position())
         stream = hold_stream(c, hover)
@@ -57,7 +58,7 @@ def test_fuzz_while_hovering_in_offboard(fcu_sim):
             while sent["datagrams"] < N_DATAGRAMS:
                 for _ in range(50):
                     _, data, n = fuzzer.datagram()
-                    sock.sendto(data, ("127.0.0.1", 14580 + INSTANCE))
+                    sock.sendto(data, ("127.0.0.1", sim.ports.api_bind))
                     sent["frames"] += n
                     sent["datagrams"] += 1
                 time.sleep(0.005)

@@ -18,7 +18,6 @@ import pytest
 pytest.importorskip("MAVProxy")
 
 INSTANCE = 37
-GCS_PORT = 14700 + INSTANCE
 
 
 def _reader(stream, q):
@@ -41,10 +40,10 @@ def wait_line(q, pattern: str, timeout: float, seen: list) -> str | None:
 
 @pytest.mark.timeout(90)
 def test_mavproxy_shows_mode_and_parameters(fcu_sim, tmp_path):
-    fcu_sim(INSTANCE, "--no-zenoh", "--gcs-port", str(GCS_PORT))
+    sim = fcu_sim(INSTANCE, "--no-zenoh")
     exe = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent)) or "mavproxy.py"
     proc = subprocess.Popen(
-        [exe, f"--master=udpin:127.0.0.1:{GCS_PORT}", "--nowait",
+        [exe, f"--master=udpin:127.0.0.1:{sim.ports.gcs}", "--nowait",
          f"--state-basedir={tmp_path}"],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         cwd=tmp_path, env={**os.environ, "MAVLINK20": "1"})

@@ -1,4 +1,4 @@
-"""Acceptance 1: the real MAVSDK client (native binding, ``udpin://127.0.0.1:14540+i``: the
+"""Acceptance 1: the real MAVSDK client (native binding, ``udpin://`` on a free loopback port: the
 acceptance's ``0.0.0.0`` narrowed to loopback) flies
 an ``fcu-sim`` subprocess: connect, health, arm, take-off, telemetry, a 1 m offboard
 square with < 10 cm error at each corner, hold, land, auto-disarm; then Param get/set of
@@ -62,7 +62,7 @@ def test_mavsdk_connect_arm_takeoff_square_hold_land_and_param(fcu_sim):
     sim = fcu_sim(INSTANCE, "--speed", str(SPEED), "--seed", "3", "--no-zenoh")
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
-        mavsdk.add_any_connection(f"udpin://127.0.0.1:{14540 + INSTANCE}")
+        mavsdk.add_any_connection(f"udpin://127.0.0.1:{sim.ports.api}")
         system = mavsdk.first_autopilot(20.0)
         assert system is not None, "MAVSDK found no autopilot"
         tel, action, off, param = Telemetry(system), Action(system), Offboard(system), \

@@ -58,7 +58,7 @@ def echo_after(c: Client, stream: Streamer, send, mask_expected: int, timeout: f
 @pytest.mark.timeout(150)
 def test_type_mask_grid_body_ned_attitude_and_refusals(fcu_sim):
     sim = fcu_sim(21, "--speed", "3", "--seed", "5", "--no-zenoh")
-    c = Client(21)
+    c = Client(21, port=sim.ports.api)
     take_off(c, 2.0)
     hover = list(c.local_position())
     stream = hold_stream(c, hover)
@@ -159,8 +159,8 @@ def test_type_mask_grid_body_ned_attitude_and_refusals(fcu_sim):
 
 @pytest.mark.timeout(120)
 def test_mode_change_acks(fcu_sim):
-    fcu_sim(22, "--speed", "3", "--seed", "6", "--no-zenoh")
-    c = Client(22)
+    sim = fcu_sim(22, "--speed", "3", "--seed", "6", "--no-zenoh")
+    c = Client(22, port=sim.ports.api)
     assert c.set_mode(6).result == 1  # OFFBOARD without a stream: TEMPORARILY_REJECTED
     assert c.set_mode(1).result == 1  # MANUAL without RC: TEMPORARILY_REJECTED
     assert c.set_mode(99).result == 2  # unknown mode: DENIED
@@ -194,8 +194,8 @@ def test_mode_change_acks(fcu_sim):
 
 @pytest.mark.timeout(120)
 def test_offboard_loss_holds_then_lands_at_px4_timings(fcu_sim):
-    fcu_sim(23, "--speed", "3", "--seed", "7", "--no-zenoh")
-    c = Client(23)
+    sim = fcu_sim(23, "--speed", "3", "--seed", "7", "--no-zenoh")
+    c = Client(23, port=sim.ports.api)
     take_off(c, 2.0)
     hover = list(c.local_position())
     s = hold_stream(c, hover)
@@ -223,7 +223,7 @@ def test_offboard_loss_holds_then_lands_at_px4_timings(fcu_sim):
 @pytest.mark.timeout(120)
 def test_geofence_breach_holds_then_lands(fcu_sim):
     sim = fcu_sim(24, "--speed", "3", "--seed", "8", "--no-zenoh", "--arena", "4x4x3")
-    c = Client(24)
+    c = Client(24, port=sim.ports.api)
     take_off(c, 1.5)
     target = list(c.local_position())
     s = hold_stream(c, target)

@@ -18,6 +18,7 @@ from learnfly.payloads import TRUTH, decode
 from learnfly.transport import open_session
 from tests.fcu_sim.mavlink.conftest import REPO
 from tests.fcu_sim.mavlink.mav import Client
+from tests.ports import ArenaPorts, free_port, zenoh_endpoint
 
 
 def run(*args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
@@ -56,20 +57,22 @@ def test_bad_arguments_exit_2_with_a_message(args, message):
     (("--zenoh-connect", "tcp/0.0.0.0:7447"), "wildcard addresses are not allowed"),
 ])
 def test_config_errors_exit_1_with_a_message(args, message):
-    r = run("--instance", "32", *args)
+    r = run("--instance", "32", *ArenaPorts.probe().fcu_args(), *args)
     assert r.returncode == 1 and message in r.stderr, r.stderr
 
 
 @pytest.mark.timeout(60)
 def test_busy_port_exits_1_and_says_which():
     blocker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    blocker.bind(("127.0.0.1", 14580 + 33))
+    busy = free_port()
+    blocker.bind(("127.0.0.1", busy))
     try:
-        r = run("--instance", "33", "--no-zenoh")
+        r = run("--instance", "33", "--no-zenoh", *ArenaPorts.probe().fcu_args(),
+                "--api-bind-port", str(busy))
     finally:
         blocker.close()
     assert r.returncode == 1
-    assert "UDP port 14613 on 127.0.0.1 is busy" in r.stderr, r.stderr
+    assert f"UDP port {busy} on 127.0.0.1 is busy" in r.stderr, r.stderr
 
 
 @pytest.mark.timeout(60)
@@ -83,7 +86,7 @@ def test_sigterm_shuts_down_cleanly_with_a_summary(fcu_sim):
 
 @pytest.mark.timeout(90)
 def test_two_instances_side_by_side_and_truth_on_zenoh(fcu_sim):
-    endpoint = "tcp/127.0.0.1:7935"
+    endpoint = zenoh_endpoint()
     session = open_session(listen=[endpoint])
     got: dict[str, list] = {"antx_35": [], "antx_36": []}
     lock = threading.Lock()
@@ -98,7 +101,7 @@ def test_two_instances_side_by_side_and_truth_on_zenoh(fcu_sim):
     try:
         a = fcu_sim(35, "--speed", "2", "--zenoh-connect", endpoint)
         b = fcu_sim(36, "--speed", "2", "--zenoh-connect", endpoint)
-        ca, cb = Client(35), Client(36)
+        ca, cb = Client(35, port=a.ports.api), Client(36, port=b.ports.api)
         assert (ca.sysid, cb.sysid) == (36, 37)  # system id 1 + instance
         time.sleep(1.0)
         ca.close()

@@ -19,7 +19,6 @@ from fcu_sim.mavlink.signing import timestamp_from_unix  # noqa: E402
 from tests.fcu_sim.mavlink.mav import Client  # noqa: E402
 
 INSTANCE = 31
-GCS_PORT = 14700 + INSTANCE  # not 14550: tests run side by side
 KEY = hashlib.sha256(b"learnfly test passphrase").digest()
 
 
@@ -57,11 +56,11 @@ def replies(sock: socket.socket, dec: mav.MAVLink, name: str, seconds: float) ->
 def test_signed_accepted_unsigned_wrong_key_and_replay_rejected(fcu_sim, tmp_path):
     key_file = tmp_path / "gcs.key"
     key_file.write_text(KEY.hex() + "\n")
-    sim = fcu_sim(INSTANCE, "--no-zenoh", "--speed", "2", "--gcs-port", str(GCS_PORT),
+    sim = fcu_sim(INSTANCE, "--no-zenoh", "--speed", "2",
                   "--signing-key", str(key_file))
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", GCS_PORT))
-    fcu = ("127.0.0.1", 18570 + INSTANCE)
+    sock.bind(("127.0.0.1", sim.ports.gcs))
+    fcu = ("127.0.0.1", sim.ports.gcs_bind)
     dec = mav.MAVLink(None, 246, 190)
     dec.signing.secret_key = KEY  # verifies what the fcu sends
     dec.robust_parsing = True
@@ -93,7 +92,7 @@ def test_signed_accepted_unsigned_wrong_key_and_replay_rejected(fcu_sim, tmp_pat
         assert replies(sock, dec, "MPC_Z_VEL_P_ACC", 1.0) == 0
 
         # the API link is unsigned: MAVSDK-like clients keep working beside it
-        api = Client(INSTANCE)
+        api = Client(INSTANCE, port=sim.ports.api)
         assert api.recv("HEARTBEAT", 5.0) is not None
         api.close()
     finally:

@@ -14,9 +14,9 @@ from learnfly import keys
 from learnfly.messages import decode_json
 from tests.fcu_sim.mavlink.mav import Client
 from tests.fcu_sim.mavlink.test_process import run
+from tests.ports import zenoh_endpoint
 
 INSTANCES = (38, 39)
-ENDPOINT = "tcp/127.0.0.1:7936"
 FIELDS = {"v", "t", "position", "velocity", "quaternion", "q_sp", "thrust_sp", "rates_sp",
           "mode", "armed", "landed", "landed_state"}
 
@@ -44,18 +44,19 @@ def _collect(session, name: str):
 def test_fcu_telemetry_at_50_hz_of_sim_time_with_the_documented_fields(fcu_sim):
     from learnfly.transport import open_session
 
-    session = open_session(listen=[ENDPOINT])
+    endpoint = zenoh_endpoint()
+    session = open_session(listen=[endpoint])
     on, sub_on = _collect(session, "tele")
     off, sub_off = _collect(session, "quiet")
     truth: list[bytes] = []
     sub_truth = session.declare_subscriber(keys.truth_key("quiet"),
                                            lambda s: truth.append(bytes(s.payload)))
     try:
-        fcu_sim(INSTANCES[0], "--speed", "2", "--name", "tele", "--no-gcs-link",
-                "--zenoh-connect", ENDPOINT)
+        sim = fcu_sim(INSTANCES[0], "--speed", "2", "--name", "tele", "--no-gcs-link",
+                      "--zenoh-connect", endpoint)
         fcu_sim(INSTANCES[1], "--speed", "2", "--name", "quiet", "--no-gcs-link",
-                "--telemetry-hz", "0", "--zenoh-connect", ENDPOINT)
-        c = Client(INSTANCES[0])
+                "--telemetry-hz", "0", "--zenoh-connect", endpoint)
+        c = Client(INSTANCES[0], port=sim.ports.api)
         deadline = time.monotonic() + 20.0
         while time.monotonic() < deadline and len(on) < 100:
             time.sleep(0.1)

@@ -25,15 +25,16 @@ from tests.fcu_sim.mavlink.mav import (
     statustext,
     take_off,
 )
+from tests.ports import zenoh_endpoint
 
 INSTANCE = 26
-ZENOH = f"tcp/127.0.0.1:{7900 + INSTANCE}"
 VISION_BIT = 1 << 7  # MAV_SYS_STATUS_SENSOR_VISION_POSITION
 
 
 @pytest.mark.timeout(120)
 def test_flies_on_mavlink_vision_and_descends_when_it_stops(fcu_sim):
-    session = open_session(listen=[ZENOH])
+    zenoh = zenoh_endpoint()
+    session = open_session(listen=[zenoh])
     latest: dict = {}
     lock = threading.Lock()
 
@@ -44,9 +45,9 @@ def test_flies_on_mavlink_vision_and_descends_when_it_stops(fcu_sim):
 
     sub = session.declare_subscriber(keys.truth_key(f"antx_{INSTANCE}"), on_truth)
     try:
-        fcu_sim(INSTANCE, "--speed", "2", "--seed", "4", "--vision", "mavlink",
-                "--zenoh-connect", ZENOH)
-        c = Client(INSTANCE)
+        sim = fcu_sim(INSTANCE, "--speed", "2", "--seed", "4", "--vision", "mavlink",
+                      "--zenoh-connect", zenoh)
+        c = Client(INSTANCE, port=sim.ports.api)
         # no vision yet: no local position, arming refused
         st = c.latest("SYS_STATUS")
         assert not st.onboard_control_sensors_health & VISION_BIT

@@ -11,11 +11,10 @@ import yaml
 from gcs.learn import relearn, stop_records
 
 REPO = Path(__file__).resolve().parents[3]
-INSTANCE = 87
 
 
 @pytest.mark.timeout(240)
-def test_two_trial_mission_through_three_processes(tmp_path):
+def test_two_trial_mission_through_three_processes(tmp_path, arena_ports):
     data = yaml.safe_load((REPO / "missions" / "eight_antx_silc.yaml").read_text())
     data["learning"]["iterations"] = 2
     mission = tmp_path / "short.yaml"
@@ -23,8 +22,7 @@ def test_two_trial_mission_through_three_processes(tmp_path):
     run = tmp_path / "run"
     out = subprocess.run(
         [sys.executable, "-m", "gcs.cli", "fly", str(mission), "--spawn", "--speed", "2",
-         "--instance", str(INSTANCE), "--zenoh-port", str(7447 + INSTANCE), "--out", str(run),
-         f"--fcu-arg=--gcs-port={15500 + INSTANCE}"],
+         *arena_ports.gcs_args(), "--out", str(run)],
         cwd=REPO, capture_output=True, text=True, timeout=220)
     print(out.stdout[-1500:])
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]

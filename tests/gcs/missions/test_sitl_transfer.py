@@ -13,11 +13,10 @@ import yaml
 from gcs.flightlog import read_iterations
 
 REPO = Path(__file__).resolve().parents[3]
-INSTANCE = 88
 
 
 @pytest.mark.timeout(300)
-def test_reduced_transfer_through_three_processes(tmp_path):
+def test_reduced_transfer_through_three_processes(tmp_path, arena_ports):
     data = yaml.safe_load((REPO / "missions" / "transfer_antx_to_adam0.yaml").read_text())
     data["source"]["iterations"] = 1
     data["target"].update(iterations=1, cases=["no_tl", "nominal"])
@@ -27,8 +26,7 @@ def test_reduced_transfer_through_three_processes(tmp_path):
     run = tmp_path / "run"
     out = subprocess.run(
         [sys.executable, "-m", "gcs.cli", "transfer", str(mission), "--spawn", "--speed", "2",
-         "--instance", str(INSTANCE), "--zenoh-port", str(7447 + INSTANCE), "--out", str(run),
-         f"--fcu-arg=--gcs-port={15500 + INSTANCE}"],
+         *arena_ports.gcs_args(), "--out", str(run)],
         cwd=REPO, capture_output=True, text=True, timeout=280)
     print(out.stdout[-2000:])
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
