@@ -13,6 +13,7 @@ also on errors and Ctrl-C. Both links log the same channels (:mod:`gcs.logwire`)
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -53,10 +54,24 @@ class LinkOptions:
 
 
 class InProcessLink:
-    """:class:`gcs.runner.ArenaLink` over :class:`gcs.inprocess.InProcessArena`."""
+    """:class:`gcs.runner.ArenaLink` over :class:`gcs.inprocess.InProcessArena`; the FCU's
+    mode is sampled every 0.05 s of sim time for :meth:`health_data` (read only)."""
+
+    MODE_PERIOD = 0.05  # s of sim time
 
     def __init__(self, arena):
         self.arena = arena
+        self.modes: deque[tuple[float, str, bool]] = deque(maxlen=100_000)
+        arena.sim.add_task(self.MODE_PERIOD, self._sample_mode, "trial-health")
+
+    def _sample_mode(self, sim, t: float) -> None:
+        self.modes.append((t, sim.nav_state.name, sim.landed_state == LandedState.IN_AIR))
+
+    def health_data(self, t0: float, t1: float):
+        """(set-point times, mocap capture times, (t, mode, in_air) samples) in [t0, t1]."""
+        sp = [r.t for r in self.arena.fcc.sent if t0 <= r.t <= t1]
+        mc = [f.capture_time for f in self.arena.frames if t0 <= f.capture_time <= t1]
+        return sp, mc, [m for m in self.modes if t0 <= m[0] <= t1]
 
     def now(self) -> float:
         return self.arena.sim.t

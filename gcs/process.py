@@ -57,6 +57,8 @@ class GcsNode:
         self.status: dict = {}
         self.status_time = -math.inf
         self.truth_flags = 0  # the newest truth's flags (bit 0: on the ground)
+        self.setpoint_times: deque = deque(maxlen=100_000)  # sim t of the FCC's set-points
+        self.modes: deque = deque(maxlen=100_000)  # (t, fcu_mode, in_air) of each status
         self.truth_count = 0
         self.telemetry_count = 0
         self.heartbeat = True
@@ -136,6 +138,9 @@ class GcsNode:
         with self._lock:
             self.status = m
             self.status_time = m.get("t", -math.inf)
+            if isinstance(m.get("t"), int | float):
+                self.modes.append((float(m["t"]), str(m.get("fcu_mode")),
+                                   bool(m.get("in_air"))))
             if self.log is not None and m.get("t") is not None:
                 self.log.log_status(self.vehicle, m["t"], m)
 
@@ -148,8 +153,9 @@ class GcsNode:
         except RecordError as exc:
             log.warning("bad set-point message: %s", exc)
             return
-        if self.log is not None:
-            with self._lock:
+        with self._lock:
+            self.setpoint_times.append(rec.t)
+            if self.log is not None:
                 self.log.log_setpoint(self.vehicle, rec)
 
     def _on_telemetry(self, sample) -> None:
@@ -234,6 +240,15 @@ class ZenohLink:
             sel = [frames[i] for i in range(k, len(frames))]
         return (np.array([f.capture_time for f in sel]),
                 np.array([f.position for f in sel]).reshape(-1, 3))
+
+    def health_data(self, t0: float, t1: float):
+        """(set-point times, mocap capture times, (t, mode, in_air) status samples) in
+        [t0, t1], as the GCS received them."""
+        with self.node._lock:
+            sp = [t for t in self.node.setpoint_times if t0 <= t <= t1]
+            mc = [f.capture_time for f in self.node.frames if t0 <= f.capture_time <= t1]
+            modes = [m for m in self.node.modes if t0 <= m[0] <= t1]
+        return sp, mc, modes
 
     def _status(self, key: str, default=None):
         return self.node.status.get(key, default)

@@ -22,13 +22,15 @@ from gcs.learning import LiftedModel, e_pos, lift_continuous
 from gcs.learning.factory import build_learner
 from gcs.links import InProcessLink
 from gcs.mission import Mission
+from gcs.trial_health import TrialHealth, assess
 from learnfly import commands as cmds
 from learnfly.px4 import NavState
 from learnfly.records import IterationRecord
 from learnfly.vehicle import load_description
 
-__all__ = ["ArenaLink", "InProcessLink", "MissionAbortedError", "MissionRunner", "NavState",
-           "RunResult", "Trial", "iteration_record", "make_learner", "thesis_model"]
+__all__ = ["ArenaLink", "InProcessLink", "InvalidTrialError", "MissionAbortedError",
+           "MissionRunner", "NavState", "RunResult", "Trial", "iteration_record",
+           "make_learner", "thesis_model"]
 
 
 class ArenaLink(Protocol):
@@ -48,6 +50,11 @@ class MissionAbortedError(RuntimeError):
     """The mission stopped before its end (the reason says why); the log is kept."""
 
 
+class InvalidTrialError(MissionAbortedError):
+    """A trial stayed invalid (:mod:`gcs.trial_health`) after its repeats: nothing was
+    learnt from it (``gcs fly`` exits 3)."""
+
+
 @dataclass
 class Trial:
     j: int
@@ -57,6 +64,7 @@ class Trial:
     Y_d: np.ndarray  # (N, 2)
     e_pos: float
     update_seconds: float = math.nan
+    health: TrialHealth | None = None  # None: the link cannot tell
 
 
 @dataclass
@@ -185,7 +193,40 @@ class MissionRunner:
             raise MissionAbortedError(f"trial {j}: mocap frames missing (last at {last})")
         Y = np.column_stack([np.interp(t_out, t, p[:, a]) for a in (0, 1)])
         Y_d = self.m.trajectory.position(t_out - t_s)[:, :2]
-        return Trial(j, t_s, U.copy(), Y, Y_d, e_pos(Y, Y_d))
+        health = None
+        data = getattr(link, "health_data", None)
+        if data is not None:
+            t_end = t_s + (len(U) - 1) * t_ilc  # the table's last sample
+            health = assess(t_s, t_end, t_ilc, *data(t_s, t_end))
+        return Trial(j, t_s, U.copy(), Y, Y_d, e_pos(Y, Y_d), health=health)
+
+    MAX_REPEATS = 2  # an invalid trial is flown again at most this many times
+
+    def _fly_valid(self, j: int, U: np.ndarray, model: LiftedModel, label: str,
+                   tags: dict) -> Trial:
+        """Settle and fly trial ``j``; an invalid one (gaps, not in OFFBOARD) is reported,
+        never learnt from, and flown again up to :attr:`MAX_REPEATS` times."""
+        lp = self.m.learning
+        for attempt in range(1 + self.MAX_REPEATS):
+            if attempt:
+                self.between_trials()
+            self.settle_at(self.m.trajectory.start)
+            again = f" (repeat {attempt})" if attempt else ""
+            self.say(f"[{self.link.now():7.2f} s] {label} j = {j}{again}: flying {len(U)} "
+                     f"set-points at {1 / lp.t_ilc:g} Hz ({lp.algorithm})")
+            self._log(IterationRecord(self.link.now(), j, "start", tags=tags))
+            trial = self.fly_trial(j, U, model)
+            if trial.health is None:
+                return trial
+            self.say(f"[{self.link.now():7.2f} s] {label} j = {j}: trial "
+                     f"{trial.health.summary()}")
+            if trial.health.valid:
+                return trial
+            self.say(f"          {label} j = {j}: e_pos {100 * trial.e_pos:.2f} cm of an "
+                     "invalid trial: not learning from it")
+        raise InvalidTrialError(f"{label} j = {j} invalid in {1 + self.MAX_REPEATS} tries "
+                                f"({'; '.join(trial.health.reasons)}): the host cannot keep "
+                                "the arena's streams (lower --speed)")
 
     IDENT_SECONDS = 40.0  # length of the identification excitation
     IDENT_OMEGAS = (0.3, 0.6, 1.0, 1.5, 2.2, 3.1, 4.5, 6.3)  # rad/s, the eight's band
@@ -269,11 +310,7 @@ class MissionRunner:
         for j in range(n_trials):
             if j > 0:
                 self.between_trials()
-            self.settle_at(m.trajectory.start)
-            self.say(f"[{self.link.now():7.2f} s] {label} j = {j}: flying {len(U)} "
-                     f"set-points at {1 / lp.t_ilc:g} Hz ({lp.algorithm})")
-            self._log(IterationRecord(self.link.now(), j, "start", tags=result.tags))
-            trial = self.fly_trial(j, U, model)
+            trial = self._fly_valid(j, U, model, label, result.tags)
             result.trials.append(trial)
             e0 = result.trials[0].e_pos
             self.say(f"[{self.link.now():7.2f} s] {label} j = {j}: e_pos = "

@@ -103,12 +103,12 @@ def _info(name: str, source: str, seed: int, link: LinkOptions) -> dict[str, Any
 
 def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
         out: str | None = None) -> int:
-    """``gcs fly``: one learning mission; the exit code (0 done, 1 aborted, 2 refused,
-    130 interrupted)."""
+    """``gcs fly``: one learning mission; the exit code (0 done, 1 aborted or a process of
+    the arena lost, 2 refused, 3 a trial stayed invalid, 130 interrupted)."""
     from gcs.mission import load_mission
     from gcs.process import ArenaLostError
     from gcs.review import review
-    from gcs.runner import MissionAbortedError, MissionRunner
+    from gcs.runner import InvalidTrialError, MissionAbortedError, MissionRunner
 
     m = _load(load_mission, mission_file, "gcs fly")
     if m is None:
@@ -127,6 +127,11 @@ def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
                 print("gcs fly: interrupted: landing", file=sys.stderr)
                 _land_quietly(runner)
                 return 130
+            except InvalidTrialError as exc:
+                print(f"gcs fly: mission stopped: {exc}; landing", file=sys.stderr)
+                s.flog.event(arena_link.now(), f"invalid trial: {exc}", level="error")
+                _land_quietly(runner)
+                return 3
             except ArenaLostError as exc:
                 print(f"gcs fly: arena lost: {exc}", file=sys.stderr)
                 s.flog.event(arena_link.now(), f"arena lost: {exc}", level="error")
@@ -165,7 +170,8 @@ def _land_after_loss(link, who: str, wall: float = LOSS_LAND_WALL) -> None:
     """Land through what is left after ``who`` died, bounded in wall time: the FCC if it
     lives (a mocap loss: LAND; the FCU would also descend on its own when the vision
     stops), else the FCU's own failsafes (the FCC died: offboard and vision lost -> land),
-    watched on the truth's on-ground flag. With fcu-sim gone there is nothing to land."""
+    watched on the truth's flags until disarmed on the ground. With fcu-sim gone there is
+    nothing to land."""
     from learnfly import commands as cmds
 
     if who == "fcu_sim":
@@ -183,7 +189,7 @@ def _land_after_loss(link, who: str, wall: float = LOSS_LAND_WALL) -> None:
                   f"failsafe; stopping the arena in {blind:.1f} s", file=sys.stderr)
             time.sleep(blind)  # nothing to observe: give the failsafe its sim time
             return
-        if link.node.truth_flags & 1:
+        if link.node.truth_flags & 3 == 1:  # on the ground (bit 0), disarmed (bit 1)
             print(f"gcs: landed through {how} at sim {link.now():.2f} s", file=sys.stderr)
             return
         time.sleep(0.1)

@@ -6,8 +6,8 @@
   ``PID`` is not its parent, that process no longer exists.
 * :class:`OrphanExit`: what a child does then, as a pure decision on what it observes:
   keep going while the vehicle still flies (the FCC's GCS-lost hold and land, the FCU's
-  failsafes), exit once it is disarmed on the ground, and exit anyway after ``max_wall``
-  wall seconds (nobody is left to stop it).
+  failsafes), exit once it has been disarmed on the ground for ``linger`` wall seconds,
+  and exit anyway after ``max_wall`` wall seconds (nobody is left to stop it).
 * :func:`describe_exit`: a child's exit code in words (``killed by SIGKILL``).
 """
 
@@ -66,12 +66,18 @@ class OrphanExit:
     it cannot tell, e.g. the mocap, which exits when the truth stops instead)."""
 
     max_wall: float = 60.0  # s of wall after the parent died
+    linger: float = 2.0  # s of wall grounded before exiting (the last heartbeats go out)
     since: float = math.nan  # wall time the parent was found gone
+    grounded_since: float = math.nan
 
     def update(self, wall: float, grounded: bool | None) -> bool:
         if math.isnan(self.since):
             self.since = wall
-        return bool(grounded) or wall - self.since >= self.max_wall
+        if not grounded:
+            self.grounded_since = math.nan
+        elif math.isnan(self.grounded_since):
+            self.grounded_since = wall
+        return wall - self.grounded_since >= self.linger or wall - self.since >= self.max_wall
 
 
 def describe_exit(code: int | None) -> str:

@@ -1,5 +1,6 @@
 """Kill tests (issue 4 acceptance 2): ``kill -9`` the GCS mid-flight -> the FCC holds, then
-lands after its timeout; ``kill -9`` the FCC -> the FCU's failsafes hold / descend and land.
+lands after its timeout, and every child exits by itself (``--parent-pid``); ``kill -9``
+the FCC -> the FCU's failsafes hold / descend and land, and ``gcs fly`` exits 1.
 In both, the MCAP written so far opens and has lost at most 0.25 s.
 
 The flight is a real ``gcs fly --spawn`` (three processes); the vehicle is watched through
@@ -86,6 +87,20 @@ def _drain(mav) -> None:
         pass
 
 
+CHILDREN = ("fcc", "fcu_sim", "mocap")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
+
+
 def _cleanup(run: Path, proc) -> None:
     if proc.poll() is None:
         proc.kill()
@@ -133,6 +148,14 @@ def test_kill_gcs_mid_flight_fcc_holds_then_lands(tmp_path):
         assert t_kill - last <= 0.25 + 0.1  # issue 4 acceptance 2 (+ the kill-time estimate)
         iters = log.iterations()
         assert iters and iters[0]["phase"] == "start"
+        # the orphans (--parent-pid) exit by themselves once the vehicle is down
+        pids = json.loads((run / "pids.json").read_text())
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and any(_alive(pids[n]) for n in CHILDREN):
+            time.sleep(0.2)
+        left = [n for n in CHILDREN if _alive(pids[n])]
+        print(f"after the landing, still running: {left}")
+        assert not left
     finally:
         _cleanup(run, proc)
 
@@ -146,7 +169,7 @@ def test_kill_fcc_mid_flight_fcu_failsafe_lands(tmp_path):
         os.kill(pids["fcc"], signal.SIGKILL)  # the companion computer dies
         t_kill = float(re.search(r"\[\s*([0-9.]+) s\] trial j = 0", lines[-1]).group(1))
         _drain(mav)
-        states = _states(mav, 60.0)
+        states = _states(mav, 30.0)  # ends when fcu-sim stops (gcs fly stops the arena)
         # offboard lost after COM_OF_LOSS_T = 1 s; the vision (forwarded by the FCC) is
         # lost too, so after EKF2_NOAID_TOUT = 1 s the FCU descends (AUTO.LAND) and lands
         land = [t for t, c, _ in states if c == LAND]
@@ -155,9 +178,11 @@ def test_kill_fcc_mid_flight_fcu_failsafe_lands(tmp_path):
         # within a few sim seconds of the kill (1 Hz heartbeats; the exact failsafe timings
         # are pinned in sim time by tests/fcu_sim/mavlink/test_offboard.py)
         assert land and t_kill < land[0] <= t_kill + 4.0
-        assert not states[-1][2], "not disarmed after the landing"
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
+        # gcs fly watched the landing on the truth (disarmed on the ground), then stopped
+        # the arena and exited 1 (supervision, tests/arena/test_supervision.py)
+        out, _ = proc.communicate(timeout=30.0)
+        print(out[-800:])
+        assert proc.returncode == 1 and "landed through the FCU's failsafe" in out
         log = read_log(run / "run.mcap")
         assert log.topics["/world/antx/truth"] and log.iterations()
     finally:
