@@ -170,6 +170,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # the session has torn everything down and closed the log
         print("gcs: interrupted", file=sys.stderr)
         return 130
+    except RuntimeError as exc:  # the arena did not start (a child died, nothing answers)
+        from gcs.process import ArenaLostError
+
+        if not isinstance(exc, ArenaLostError):
+            raise
+        print(f"gcs: the arena did not start or was lost: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -124,7 +124,7 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
         yield InProcessLink(world)
         return
     from gcs.launcher import Launcher
-    from gcs.process import GcsNode, ZenohLink
+    from gcs.process import ArenaLostError, GcsNode, ZenohLink
 
     launcher = node = None
     try:
@@ -143,8 +143,8 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
             if launcher is not None:
                 launcher.check()
             if time.monotonic() - t0 > opts.wait:
-                raise RuntimeError("no world truth or FCC status: are gcs mocap, fcu-sim and "
-                                   "fcc running (or use --spawn)?")
+                raise ArenaLostError("arena", "no world truth or FCC status: are gcs mocap, "
+                                     "fcu-sim and fcc running (or use --spawn)?")
         link = ZenohLink(node, watch=launcher.check if launcher is not None else None)
         link.launcher = launcher
         link.advance(1.0)  # mocap flows, the FCU's estimator converges on the vision
