@@ -120,6 +120,7 @@ def test_kill_gcs_mid_flight_fcc_holds_then_lands(tmp_path):
         time.sleep(1.0)
         proc.send_signal(signal.SIGKILL)  # the GCS dies mid-trial
         proc.wait()
+        t_killed = time.monotonic()
         text = ""
         for _ in range(60):  # the FCC's log says when it noticed, in sim time
             text = (run / "fcc.log").read_text()
@@ -130,6 +131,7 @@ def test_kill_gcs_mid_flight_fcc_holds_then_lands(tmp_path):
         t_kill = t_lost - 1.1  # gcs_timeout = 1 s, plus one 0.1 s heartbeat period
         _drain(mav)
         states = _states(mav, 60.0)
+        t_landed = time.monotonic()
         print("after the GCS died (sim s, mode, armed):",
               [(round(t - t_kill, 1), c, a) for t, c, a in states if t > t_kill - 1])
         # the FCC holds (still OFFBOARD, streaming its hold point) until its 10 s GCS
@@ -154,7 +156,9 @@ def test_kill_gcs_mid_flight_fcc_holds_then_lands(tmp_path):
         while time.monotonic() < end and any(_alive(pids[n]) for n in CHILDREN):
             time.sleep(0.2)
         left = [n for n in CHILDREN if _alive(pids[n])]
-        print(f"after the landing, still running: {left}")
+        print(f"after the landing, still running: {left} ({time.monotonic() - t_landed:.1f} s "
+              f"of wall after the disarmed heartbeat, {time.monotonic() - t_killed:.1f} s "
+              "after the kill)")
         assert not left
     finally:
         _cleanup(run, proc)
