@@ -56,6 +56,7 @@ class GcsNode:
         self.frames: deque = deque(maxlen=200_000)
         self.status: dict = {}
         self.status_time = -math.inf
+        self.status_wall = math.inf  # wall time of the newest status (inf: none yet)
         self.truth_flags = 0  # the newest truth's flags (bit 0: on the ground)
         self.setpoint_times: deque = deque(maxlen=100_000)  # sim t of the FCC's set-points
         self.modes: deque = deque(maxlen=100_000)  # (t, fcu_mode, in_air) of each status
@@ -138,6 +139,7 @@ class GcsNode:
         with self._lock:
             self.status = m
             self.status_time = m.get("t", -math.inf)
+            self.status_wall = time.monotonic()
             if isinstance(m.get("t"), int | float):
                 self.modes.append((float(m["t"]), str(m.get("fcu_mode")),
                                    bool(m.get("in_air"))))
@@ -190,15 +192,17 @@ class ZenohLink:
     :meth:`advance` supervises the arena while it waits: ``watch()`` (the launcher's check
     of its children) is called every 0.1 s of wall time, and it raises
     :class:`ArenaLostError` when the sim time has not moved for ``truth_silent`` wall seconds
-    (fcu-sim is gone) or the FCC's status is ``status_silent`` sim seconds old (the FCC is
-    gone), so that no wait lasts forever."""
+    (fcu-sim is gone) or the FCC's status is ``status_silent`` sim seconds old and none came
+    for ``status_silent_wall`` wall seconds (the FCC is gone, not merely starved by a busy
+    host: that is trial health's business), so that no wait lasts forever."""
 
     def __init__(self, node: GcsNode, watch=None, truth_silent: float = 5.0,
-                 status_silent: float = 2.0):
+                 status_silent: float = 2.0, status_silent_wall: float = 3.0):
         self.node = node
         self.watch = watch
         self.truth_silent = truth_silent
         self.status_silent = status_silent
+        self.status_silent_wall = status_silent_wall
 
     def check(self) -> None:
         """Raise :class:`ArenaLostError` (or the watcher's error) if the arena is lost."""
@@ -210,7 +214,8 @@ class ZenohLink:
                                  f"(sim time stopped at {self.now():.2f} s): is fcu-sim "
                                  "running?")
         age = self.now() - self.node.status_time
-        if self.node.status and age > self.status_silent:
+        wall = time.monotonic() - getattr(self.node, "status_wall", -math.inf)
+        if self.node.status and age > self.status_silent and wall > self.status_silent_wall:
             raise ArenaLostError("fcc", f"no FCC status for {age:.1f} s of sim time (at "
                                  f"{self.now():.2f} s): is the fcc running?")
 
