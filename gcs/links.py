@@ -13,6 +13,7 @@ also on errors and Ctrl-C. Both links log the same channels (:mod:`gcs.logwire`)
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -36,6 +37,7 @@ class LinkOptions:
     speed: float = 1.0  # sim time / wall time (processes only)
     instance: int = 0  # fcu-sim instance (MAVLink ports)
     zenoh_port: int = 7447
+    api_port: int | None = None  # MAVLink API link (default 14540 + instance)
     fcu_extra: tuple[str, ...] = field(default_factory=tuple)
     wait: float = 60.0  # wall s to wait for the vehicle
     truth_hz: float = 250.0  # in-process truth logging rate
@@ -52,10 +54,24 @@ class LinkOptions:
 
 
 class InProcessLink:
-    """:class:`gcs.runner.ArenaLink` over :class:`gcs.inprocess.InProcessArena`."""
+    """:class:`gcs.runner.ArenaLink` over :class:`gcs.inprocess.InProcessArena`; the FCU's
+    mode is sampled every 0.05 s of sim time for :meth:`health_data` (read only)."""
+
+    MODE_PERIOD = 0.05  # s of sim time
 
     def __init__(self, arena):
         self.arena = arena
+        self.modes: deque[tuple[float, str, bool]] = deque(maxlen=100_000)
+        arena.sim.add_task(self.MODE_PERIOD, self._sample_mode, "trial-health")
+
+    def _sample_mode(self, sim, t: float) -> None:
+        self.modes.append((t, sim.nav_state.name, sim.landed_state == LandedState.IN_AIR))
+
+    def health_data(self, t0: float, t1: float):
+        """(set-point times, mocap capture times, (t, mode, in_air) samples) in [t0, t1]."""
+        sp = [r.t for r in self.arena.fcc.sent if t0 <= r.t <= t1]
+        mc = [f.capture_time for f in self.arena.frames if t0 <= f.capture_time <= t1]
+        return sp, mc, [m for m in self.modes if t0 <= m[0] <= t1]
 
     def now(self) -> float:
         return self.arena.sim.t
@@ -108,7 +124,7 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
         yield InProcessLink(world)
         return
     from gcs.launcher import Launcher
-    from gcs.process import GcsNode, ZenohLink
+    from gcs.process import ArenaLostError, GcsNode, ZenohLink
 
     launcher = node = None
     try:
@@ -116,6 +132,7 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
             run_dir.mkdir(parents=True, exist_ok=True)
             launcher = Launcher(run_dir, vehicle, profile, opts.speed, seed, opts.instance,
                                 zenoh=opts.zenoh, fcu_extra=list(opts.fcu_extra),
+                                api_port=opts.api_port,
                                 arena=arena.source).start()
         node = GcsNode(arena, vehicle, speed=opts.speed, flightlog=flog,
                        connect=[opts.zenoh]).start()
@@ -126,9 +143,9 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
             if launcher is not None:
                 launcher.check()
             if time.monotonic() - t0 > opts.wait:
-                raise RuntimeError("no world truth or FCC status: are gcs mocap, fcu-sim and "
-                                   "fcc running (or use --spawn)?")
-        link = ZenohLink(node)
+                raise ArenaLostError("arena", "no world truth or FCC status: are gcs mocap, "
+                                     "fcu-sim and fcc running (or use --spawn)?")
+        link = ZenohLink(node, watch=launcher.check if launcher is not None else None)
         link.launcher = launcher
         link.advance(1.0)  # mocap flows, the FCU's estimator converges on the vision
         yield link

@@ -30,6 +30,15 @@ from learnfly.transport import DEFAULT_ENDPOINT, open_session
 log = logging.getLogger("gcs")
 
 
+class ArenaLostError(RuntimeError):
+    """A part of the arena stopped answering (a process died, or its messages stopped):
+    the message names it; :attr:`who` is ``fcu_sim``, ``fcc`` or ``mocap``."""
+
+    def __init__(self, who: str, text: str):
+        super().__init__(text)
+        self.who = who
+
+
 class GcsNode:
     """One vehicle's arena link: truth and mocap in, commands out, status / set-points in."""
 
@@ -47,6 +56,10 @@ class GcsNode:
         self.frames: deque = deque(maxlen=200_000)
         self.status: dict = {}
         self.status_time = -math.inf
+        self.status_wall = math.inf  # wall time of the newest status (inf: none yet)
+        self.truth_flags = 0  # the newest truth's flags (bit 0: on the ground)
+        self.setpoint_times: deque = deque(maxlen=100_000)  # sim t of the FCC's set-points
+        self.modes: deque = deque(maxlen=100_000)  # (t, fcu_mode, in_air) of each status
         self.truth_count = 0
         self.telemetry_count = 0
         self.heartbeat = True
@@ -98,6 +111,7 @@ class GcsNode:
             return
         t = m["t"]
         self.clock.observe(t)
+        self.truth_flags = int(m["flags"])
         self.truth_count += 1
         if self.log is not None:
             with self._lock:
@@ -125,6 +139,10 @@ class GcsNode:
         with self._lock:
             self.status = m
             self.status_time = m.get("t", -math.inf)
+            self.status_wall = time.monotonic()
+            if isinstance(m.get("t"), int | float):
+                self.modes.append((float(m["t"]), str(m.get("fcu_mode")),
+                                   bool(m.get("in_air"))))
             if self.log is not None and m.get("t") is not None:
                 self.log.log_status(self.vehicle, m["t"], m)
 
@@ -137,8 +155,9 @@ class GcsNode:
         except RecordError as exc:
             log.warning("bad set-point message: %s", exc)
             return
-        if self.log is not None:
-            with self._lock:
+        with self._lock:
+            self.setpoint_times.append(rec.t)
+            if self.log is not None:
                 self.log.log_setpoint(self.vehicle, rec)
 
     def _on_telemetry(self, sample) -> None:
@@ -168,10 +187,37 @@ class GcsNode:
 
 
 class ZenohLink:
-    """:class:`gcs.runner.ArenaLink` over a :class:`GcsNode`."""
+    """:class:`gcs.runner.ArenaLink` over a :class:`GcsNode`.
 
-    def __init__(self, node: GcsNode):
+    :meth:`advance` supervises the arena while it waits: ``watch()`` (the launcher's check
+    of its children) is called every 0.1 s of wall time, and it raises
+    :class:`ArenaLostError` when the sim time has not moved for ``truth_silent`` wall seconds
+    (fcu-sim is gone) or the FCC's status is ``status_silent`` sim seconds old and none came
+    for ``status_silent_wall`` wall seconds (the FCC is gone, not merely starved by a busy
+    host: that is trial health's business), so that no wait lasts forever."""
+
+    def __init__(self, node: GcsNode, watch=None, truth_silent: float = 5.0,
+                 status_silent: float = 2.0, status_silent_wall: float = 3.0):
         self.node = node
+        self.watch = watch
+        self.truth_silent = truth_silent
+        self.status_silent = status_silent
+        self.status_silent_wall = status_silent_wall
+
+    def check(self) -> None:
+        """Raise :class:`ArenaLostError` (or the watcher's error) if the arena is lost."""
+        if self.watch is not None:
+            self.watch()
+        silent = self.node.clock.silent_for()
+        if silent > self.truth_silent:
+            raise ArenaLostError("fcu_sim", f"no world truth for {silent:.1f} s of wall time "
+                                 f"(sim time stopped at {self.now():.2f} s): is fcu-sim "
+                                 "running?")
+        age = self.now() - self.node.status_time
+        wall = time.monotonic() - getattr(self.node, "status_wall", -math.inf)
+        if self.node.status and age > self.status_silent and wall > self.status_silent_wall:
+            raise ArenaLostError("fcc", f"no FCC status for {age:.1f} s of sim time (at "
+                                 f"{self.now():.2f} s): is the fcc running?")
 
     def now(self) -> float:
         return self.node.clock.now()
@@ -183,7 +229,11 @@ class ZenohLink:
         if seconds <= 0:
             return
         end = self.now() + seconds
+        next_check = 0.0
         while self.now() < end:
+            if time.monotonic() >= next_check:
+                next_check = time.monotonic() + 0.1
+                self.check()
             time.sleep(min(0.01, max((end - self.now()) / self.node.speed, 0.0005)))
 
     def frames_since(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
@@ -195,6 +245,15 @@ class ZenohLink:
             sel = [frames[i] for i in range(k, len(frames))]
         return (np.array([f.capture_time for f in sel]),
                 np.array([f.position for f in sel]).reshape(-1, 3))
+
+    def health_data(self, t0: float, t1: float):
+        """(set-point times, mocap capture times, (t, mode, in_air) status samples) in
+        [t0, t1], as the GCS received them."""
+        with self.node._lock:
+            sp = [t for t in self.node.setpoint_times if t0 <= t <= t1]
+            mc = [f.capture_time for f in self.node.frames if t0 <= f.capture_time <= t1]
+            modes = [m for m in self.node.modes if t0 <= m[0] <= t1]
+        return sp, mc, modes
 
     def _status(self, key: str, default=None):
         return self.node.status.get(key, default)
