@@ -27,7 +27,7 @@ from fcc.controllers import NAMES as CONTROLLERS
 from fcc.controllers import Controller, VehicleModel
 from fcc.setpoint_table import SetpointTable
 from learnfly import commands as cmds
-from learnfly.commands import Command, CommandError
+from learnfly.commands import ARENA_MARGIN, Command, CommandError
 from learnfly.config import Section, load_yaml
 from learnfly.intake import DROPS, Drops
 from learnfly.records import SetpointRecord
@@ -43,10 +43,10 @@ class Geofence:
     north: tuple[float, float]
     east: tuple[float, float]
     down: tuple[float, float]
-    margin: float = 0.2  # m
+    margin: float = ARENA_MARGIN  # m
 
     @staticmethod
-    def from_arena_file(path: str, margin: float = 0.2) -> Geofence:
+    def from_arena_file(path: str, margin: float = ARENA_MARGIN) -> Geofence:
         """The ``flight_volume`` of an arena file (``gcs/arenas/<name>.yaml``), read without
         the GCS (the FCC imports ``learnfly`` only); :class:`ConfigError` if malformed."""
         s = Section(load_yaml(path), str(path))

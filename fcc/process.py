@@ -32,7 +32,7 @@ import numpy as np
 from fcc.actions import SETPOINTS
 from fcc.controllers import NAMES as CONTROLLERS
 from fcc.controllers import VehicleModel
-from fcc.core import FccConfig, FccCore
+from fcc.core import FccConfig, FccCore, Geofence
 from fcc.mavsdk_executor import MavsdkExecutor, fcu_time, read_fcu
 from learnfly import commands as cmds
 from learnfly import keys
@@ -55,6 +55,8 @@ class FccProcess:
                                       gcs_timeout=args.gcs_timeout,
                                       gcs_land_timeout=args.gcs_land_timeout,
                                       controller=args.controller,
+                                      fence=Geofence.from_arena_file(args.arena)
+                                      if args.arena else None,
                                       model=VehicleModel.load(args.model or args.vehicle,
                                                               args.profile)))
         self.clock = SimClock(args.speed)
@@ -64,20 +66,17 @@ class FccProcess:
 
     # ---- Zenoh callbacks (other threads: only enqueue) --------------------------------
     def _on_mocap(self, sample) -> None:
-        m = msg.receive(sample, msg.decode_mocap, "mocap", log)
+        m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.horizon)
         if m is None:
             return
         self.clock.observe(m["capture_time"])
         self.inbox.put(("mocap", m))
 
     def _on_command(self, sample) -> None:
-        try:
-            t, cmd = cmds.decode(bytes(sample.payload.to_bytes()))
-        except cmds.CommandError as exc:
-            self.core.rejected_commands += 1
-            log.warning("bad command message: %s", exc)
+        got = cmds.receive(sample, log, now=self.clock.horizon)  # counted in status "dropped"
+        if got is None:
             return
-        self.inbox.put(("command", (t, cmd)))
+        self.inbox.put(("command", got))
 
     # ---- main -------------------------------------------------------------------------
     def run(self) -> int:
@@ -197,6 +196,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="MAVSDK connection URL of the FCU's API link (14540 + instance)")
     p.add_argument("--zenoh-connect", action="append", default=None, metavar="ENDPOINT",
                    help=f"Zenoh endpoint of the GCS (default {DEFAULT_ENDPOINT})")
+    p.add_argument("--arena", default=None, metavar="ARENA",
+                   help="arena file path (gcs/arenas/*.yaml): goto and table points outside "
+                        "its flight volume, less a 0.2 m braking margin, are refused")
     p.add_argument("--speed", type=float, default=1.0, help="sim time / wall time of the run")
     p.add_argument("--gcs-timeout", type=float, default=1.0,
                    help="s of sim time without GCS messages before holding")

@@ -9,6 +9,7 @@ through the three processes over Zenoh (``gcs.process``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -24,6 +25,7 @@ from gcs.links import InProcessLink
 from gcs.mission import Mission
 from gcs.trial_health import TrialHealth, assess
 from learnfly import commands as cmds
+from learnfly.commands import ARENA_MARGIN
 from learnfly.px4 import NavState
 from learnfly.records import IterationRecord
 from learnfly.vehicle import load_description
@@ -198,7 +200,20 @@ class MissionRunner:
         if data is not None:
             t_end = t_s + (len(U) - 1) * t_ilc  # the table's last sample
             health = assess(t_s, t_end, t_ilc, *data(t_s, t_end))
+        health = self._controller_kept(health, t_ilc)
         return Trial(j, t_s, U.copy(), Y, Y_d, e_pos(Y, Y_d), health=health)
+
+    def _controller_kept(self, health: TrialHealth | None, t_ilc: float) -> TrialHealth | None:
+        """A trial the FCC flew on another position controller than the mission's (an
+        adaptive controller that fell back to PX4 hold) is invalid: it is not a response of
+        the loop the learning model describes."""
+        got = getattr(self.link, "controller", None)
+        if got is None or got() == self.m.controller:
+            return health
+        why = f"the FCC fell back from {self.m.controller} to {got()} during the trial"
+        if health is None:
+            return TrialHealth(math.nan, math.nan, None, 2 * t_ilc, (why,))
+        return dataclasses.replace(health, reasons=(*health.reasons, why))
 
     MAX_REPEATS = 2  # an invalid trial is flown again at most this many times
 
@@ -210,6 +225,8 @@ class MissionRunner:
         for attempt in range(1 + self.MAX_REPEATS):
             if attempt:
                 self.between_trials()
+                if self.m.controller != "px4":
+                    self.select_controller(self.m.controller)  # after a fallback
             self.settle_at(self.m.trajectory.start)
             again = f" (repeat {attempt})" if attempt else ""
             self.say(f"[{self.link.now():7.2f} s] {label} j = {j}{again}: flying {len(U)} "
@@ -286,11 +303,12 @@ class MissionRunner:
             self.take_off()
 
     def _check_table(self, U: np.ndarray) -> None:
-        """Learnt set-points must stay inside the arena. (They may move faster than the
-        vehicle: in the serial arrangement they are set-points, not a path to fly.)"""
+        """Learnt set-points must stay inside the arena, with the FCC's braking margin (else
+        the FCC would refuse the table). (They may move faster than the vehicle: in the
+        serial arrangement they are set-points, not a path to fly.)"""
         p = np.column_stack([U, np.full(len(U), -self.m.trajectory.altitude)])
         for q in p:
-            if not np.all(np.isfinite(q)) or not self.m.arena.contains(q, 0.0):
+            if not np.all(np.isfinite(q)) or not self.m.arena.contains(q, ARENA_MARGIN):
                 raise MissionAbortedError(f"the learnt set-points leave the arena at "
                                           f"{np.round(q, 2).tolist()}: not flying them")
 

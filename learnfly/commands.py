@@ -42,6 +42,7 @@ MAX_POSITION = 1.0e4  # m: anything farther is garbage, not a position
 MAX_YAW = 4.0 * math.pi  # rad
 MAX_TABLE_ROWS = 100_000  # 83 min at 0.05 s
 MAX_ITERATION = 100_000
+ARENA_MARGIN = 0.2  # m: goto and table points stay this far inside the arena (braking room)
 
 
 class CommandError(ValueError):
