@@ -11,6 +11,7 @@ import math
 
 from pymavlink.dialects.v20 import common as mav
 
+from fcu_sim.mavlink.streams import UNCONFIGURABLE
 from learnfly.px4 import NavState
 
 FORCE_MAGIC = 21196  # param2 of COMPONENT_ARM_DISARM that forces it
@@ -18,6 +19,9 @@ ACCEPTED = mav.MAV_RESULT_ACCEPTED
 TEMP_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
 DENIED = mav.MAV_RESULT_DENIED
 UNSUPPORTED = mav.MAV_RESULT_UNSUPPORTED
+FAILED = mav.MAV_RESULT_FAILED
+MAX_TAKEOFF_HEIGHT = 1000.0  # m above home: a higher NAV_TAKEOFF target is a client error
+TAKEOFF_RAISE_QUIET = 0.1  # m: PX4 raises a low take-off altitude silently within 10 cm
 
 
 def _ok(accepted: bool) -> int:
@@ -43,6 +47,28 @@ def set_mode(ep, base_mode: float, main: float, sub: float, t: float) -> int:
     return _ok(cmd.set_mode(mode, t)[0])
 
 
+def takeoff_height(ep, alt_amsl: float) -> float:
+    """NAV_TAKEOFF param7 (m AMSL) -> height above home; NaN -> NaN (``MIS_TAKEOFF_ALT``).
+
+    As PX4's navigator (``Takeoff::set_takeoff_position``): a target below the current
+    altitude + ``MIS_TAKEOFF_ALT`` is raised to it ("Using minimum takeoff altitude"),
+    never refused; so MAVProxy's ``takeoff 2`` (2 m AMSL) climbs ``MIS_TAKEOFF_ALT``.
+    """
+    if not math.isfinite(alt_amsl):
+        return math.nan
+    cmd = ep.sim.commander
+    min_alt = float(cmd.params["MIS_TAKEOFF_ALT"])
+    current = float(cmd.home[2] - ep.sim.estimate.position[2])  # height above home
+    if not math.isfinite(current):
+        return math.nan
+    height = alt_amsl - ep.home_amsl()
+    if height < current + min_alt:
+        if height < current + min_alt - TAKEOFF_RAISE_QUIET:
+            cmd.say(f"Using minimum takeoff altitude: {min_alt:.2f} m", 2)
+        height = current + min_alt
+    return height
+
+
 def run_command(ep, command: int, p: list[float], link: str, t: float, wall: float):
     cmd = ep.sim.commander
     if command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
@@ -53,12 +79,10 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
             return _ok(cmd.disarm(t, force, reason="" if not force else "forced")[0]), []
         return DENIED, []
     if command == mav.MAV_CMD_NAV_TAKEOFF:
-        height = math.nan
-        if math.isfinite(p[6]):
-            height = p[6] - ep.home_amsl()  # param7 is AMSL
-            if not 0.0 < height < 1000.0:
-                cmd.say(f"Takeoff denied: altitude {p[6]:.1f} m AMSL is not above home", 3)
-                return DENIED, []
+        height = takeoff_height(ep, p[6])
+        if height >= MAX_TAKEOFF_HEIGHT:
+            cmd.say(f"Takeoff denied: altitude {p[6]:.1f} m AMSL is {height:.0f} m above home", 3)
+            return DENIED, []
         return _ok(cmd.takeoff(t, height)[0]), []
     if command == mav.MAV_CMD_NAV_LAND:
         cmd.land(t)
@@ -78,8 +102,10 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         return _ok(ok), []
     if command == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
         msg_id, interval = p[0], p[1]
+        if math.isfinite(msg_id) and int(msg_id) in UNCONFIGURABLE:
+            return FAILED, []  # PX4: the heartbeat interval cannot be changed nor turned off
         if not (math.isfinite(msg_id) and math.isfinite(interval)) or \
-                not ep.telemetry.known(int(msg_id)) or msg_id == 148:
+                not ep.telemetry.known(int(msg_id)) or msg_id in (148, 300):
             return UNSUPPORTED, []
         sched = ep.schedules[link]
         return (ACCEPTED if sched.set_interval(int(msg_id), interval, t) else DENIED), []
@@ -95,4 +121,6 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         return ACCEPTED, ep.send_message_now(int(p[0]), link, t, wall)
     if command == mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
         return ACCEPTED, ep.send_message_now(148, link, t, wall)
+    if command == mav.MAV_CMD_REQUEST_PROTOCOL_VERSION:
+        return ACCEPTED, ep.send_message_now(300, link, t, wall)
     return UNSUPPORTED, []

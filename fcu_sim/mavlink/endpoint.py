@@ -169,17 +169,26 @@ class Endpoint:
         msg = self._build(msg_id, t, wall)
         return [] if msg is None else [(link, msg)]
 
+    @property
+    def origin(self) -> GeodeticOrigin:
+        """The geodetic origin of the local frame (``cfg.origin`` until
+        SET_GPS_GLOBAL_ORIGIN)."""
+        return self.telemetry.origin
+
+    def set_origin(self, origin: GeodeticOrigin) -> None:
+        self.telemetry.origin = origin
+
     def home_amsl(self) -> float:
-        return self.cfg.origin.alt_m - float(self.sim.commander.home[2])
+        return self.origin.alt_m - float(self.sim.commander.home[2])
 
     def target_from_geodetic(self, lat: float, lon: float, alt: float) -> np.ndarray:
         """NED target; NaN (or 0 for lat/lon, as PX4 treats an unset int) keeps a coordinate."""
         pos = np.full(3, math.nan)
         if math.isfinite(lat) and math.isfinite(lon) and not (lat == 0 and lon == 0):
-            n, e, _ = self.cfg.origin.to_ned(lat, lon, self.cfg.origin.alt_m)
+            n, e, _ = self.origin.to_ned(lat, lon, self.origin.alt_m)
             pos[0], pos[1] = n, e
         if math.isfinite(alt):
-            pos[2] = self.cfg.origin.alt_m - alt
+            pos[2] = self.origin.alt_m - alt
         return pos
 
 

@@ -53,8 +53,8 @@ def on_set_position_target_global_int(ep: Endpoint, msg, link: str, t: float, wa
     if frame in (mav.MAV_FRAME_GLOBAL_INT, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
         alt = msg.alt
         if frame == mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT:
-            alt += ep.cfg.origin.alt_m - ep.sim.commander.home[2]
-        ned = ep.cfg.origin.to_ned(msg.lat_int * 1e-7, msg.lon_int * 1e-7, alt)
+            alt += ep.origin.alt_m - ep.sim.commander.home[2]
+        ned = ep.origin.to_ned(msg.lat_int * 1e-7, msg.lon_int * 1e-7, alt)
         sp, reason = setpoints.position_target(
             setpoints.FRAME_LOCAL_NED, msg.type_mask, ned, (msg.vx, msg.vy, msg.vz),
             (msg.afx, msg.afy, msg.afz), msg.yaw, msg.yaw_rate, ep.sim.estimate.yaw)

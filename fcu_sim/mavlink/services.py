@@ -1,6 +1,7 @@
 """The endpoint's MAVLink services that do not fly the vehicle: PING and TIMESYNC, the
 parameter protocol, the mission protocol (there is no mission), MAVLink FTP (not emulated:
-NAK) and SETUP_SIGNING (ignored). Handlers of :class:`fcu_sim.mavlink.endpoint.Endpoint`:
+NAK), SET_GPS_GLOBAL_ORIGIN and SETUP_SIGNING (ignored). Handlers of
+:class:`fcu_sim.mavlink.endpoint.Endpoint`:
 ``handler(ep, msg, link, t, wall) -> Out``, PX4's rules (``docs/fcu_sim.md``).
 """
 
@@ -12,7 +13,8 @@ from typing import TYPE_CHECKING
 from pymavlink.dialects.v20 import common as mav
 
 from fcu_sim.mavlink import params as pcodec
-from learnfly.px4 import ParamError
+from fcu_sim.mavlink.geodetic import GeodeticOrigin
+from learnfly.px4 import LandedState, ParamError
 
 PARAM_LIST_PERIOD = 0.5  # s: a flood of PARAM_REQUEST_LIST gets one answer per period
 
@@ -146,6 +148,22 @@ def on_file_transfer_protocol(ep: Endpoint, msg, link: str, t: float, wall: floa
         0, msg.get_srcSystem(), msg.get_srcComponent(), list(nak)))]
 
 
+# -- the geodetic origin
+def on_set_gps_global_origin(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """SET_GPS_GLOBAL_ORIGIN: a new origin of the local frame while on the ground (EKF2
+    takes it only when not in air); GPS_GLOBAL_ORIGIN on every link. The local position
+    does not move: the global position, home's and DO_REPOSITION targets shift."""
+    if msg.target_system not in (0, ep.cfg.sysid):
+        return []
+    if ep.sim.commander.landed_state != LandedState.ON_GROUND:
+        ep.refuse(t, "SET_GPS_GLOBAL_ORIGIN", "the origin can only change on the ground")
+        return []
+    ep.set_origin(GeodeticOrigin(msg.latitude * 1e-7, msg.longitude * 1e-7,
+                                 msg.altitude * 1e-3))
+    ep.events.append(f"new global origin {ep.origin}")
+    return [(None, ep.telemetry.build(49, t, wall))]
+
+
 def on_setup_signing(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
     """Ignored: keys never travel over the link."""
     # never accept, forward or log a key sent over the air: keys come from --signing-key
@@ -166,4 +184,5 @@ HANDLERS = {
     "MISSION_REQUEST": on_mission_request,
     "FILE_TRANSFER_PROTOCOL": on_file_transfer_protocol,
     "SETUP_SIGNING": on_setup_signing,
+    "SET_GPS_GLOBAL_ORIGIN": on_set_gps_global_origin,
 }

@@ -25,7 +25,10 @@ DEFAULT_RATES: dict[int, tuple[str, float, float]] = {
     74: ("VFR_HUD", 4.0, 4.0),
     83: ("ATTITUDE_TARGET", 10.0, 2.0),
     85: ("POSITION_TARGET_LOCAL_NED", 10.0, 2.0),
+    49: ("GPS_GLOBAL_ORIGIN", 1.0, 0.1),  # PX4 v1.14 mavlink_main.cpp, onboard / normal
 }
+# PX4 refuses to change these (MavlinkReceiver::set_message_interval: PX4_ERROR -> FAILED)
+UNCONFIGURABLE = {0: "HEARTBEAT"}
 MIN_INTERVAL_S = 0.001  # faster requests are clamped to 1 kHz (the physics rate)
 
 

@@ -14,6 +14,7 @@ from pymavlink.dialects.v20 import common as mav
 from fcu_sim.commander import AttitudeSetpoint
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.estimator import EV_HPOS, EV_VPOS
+from fcu_sim.mavlink.extra_messages import ProtocolVersionMessage
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from fcu_sim.physics.rotation import quat_to_euler
 
@@ -56,15 +57,30 @@ class TelemetryBuilder:
             33: self.global_position_int, 31: self.attitude_quaternion, 30: self.attitude,
             242: self.home_position, 24: self.gps_raw_int, 147: self.battery_status,
             74: self.vfr_hud, 83: self.attitude_target, 85: self.position_target_local_ned,
-            148: self.autopilot_version,
+            148: self.autopilot_version, 49: self.gps_global_origin,
+            300: self.protocol_version,
         }
 
     def known(self, msg_id: int) -> bool:
         return msg_id in self._builders
 
     def build(self, msg_id: int, t: float, wall_unix: float = 0.0):
+        """The message, or None if unknown or not due now (a global position without a
+        valid local estimate, as EKF2 publishes none)."""
         fn = self._builders.get(msg_id)
         return None if fn is None else fn(t, wall_unix)
+
+    # ---- global position (external vision + a geodetic origin, as EKF2) ---------------
+    def global_valid(self) -> bool:
+        """EKF2's global position is valid when the local one is and an origin is set
+        (the vehicle/arena origin at start, or SET_GPS_GLOBAL_ORIGIN)."""
+        return self.origin is not None and bool(self.sim.estimate.position_valid)
+
+    def gps_reported(self) -> bool:
+        """A GPS shown in SYS_STATUS / GPS_RAW_INT: ``SYS_HAS_GPS`` = 1 (PX4's default).
+        fcu-sim models no receiver: the 'GPS' is the global position estimate, as an
+        indoor PX4 fed a fake GPS from mocap; ``SYS_HAS_GPS`` = 0 is PX4 with EV only."""
+        return int(self.sim.params["SYS_HAS_GPS"]) == 1
 
     # ---- state ----------------------------------------------------------------------
     def base_mode(self) -> int:
@@ -104,6 +120,10 @@ class TelemetryBuilder:
                 health |= S.MAV_SYS_STATUS_GEOFENCE
         if st.local_position_valid:
             health |= pos_bit
+        if self.gps_reported():  # MAVSDK: is_global_position_ok = GPS present and healthy
+            present |= S.MAV_SYS_STATUS_SENSOR_GPS
+            if self.global_valid():
+                health |= S.MAV_SYS_STATUS_SENSOR_GPS
         if not sim.commander.prearm_failure(t):
             health |= S.MAV_SYS_STATUS_PREARM_CHECK
         return mav.MAVLink_sys_status_message(present, present, health, 200, 12600, -1, 100,
@@ -123,6 +143,8 @@ class TelemetryBuilder:
                                                       *map(float, v))
 
     def global_position_int(self, t, wall):
+        if not self.global_valid():
+            return None
         e = self.sim.estimate
         lat, lon, alt = self.origin.to_geodetic(e.position)
         home = self.sim.commander.home
@@ -154,7 +176,7 @@ class TelemetryBuilder:
     def gps_raw_int(self, t, wall):
         e = self.sim.estimate
         lat, lon, alt = self.origin.to_geodetic(e.position)
-        fix = 3 if e.position_valid else 0
+        fix = (3 if self.global_valid() else 1) if self.gps_reported() else 0  # 0 = NO_GPS
         vel = round(float(np.linalg.norm(e.velocity[:2])) * 100)
         cog = round(math.degrees(math.atan2(e.velocity[1], e.velocity[0])) * 100) % 36000
         return mav.MAVLink_gps_raw_int_message(int(t * 1e6), fix, round(lat * 1e7),
@@ -199,6 +221,15 @@ class TelemetryBuilder:
         return mav.MAVLink_position_target_local_ned_message(
             int(t * 1e3) & 0xFFFFFFFF, mav.MAV_FRAME_LOCAL_NED, mask, *map(_f, p), *map(_f, v),
             *map(_f, a), _f(yaw), _f(yaw_rate))
+
+    def gps_global_origin(self, t, wall):
+        o = self.origin
+        return mav.MAVLink_gps_global_origin_message(
+            round(o.lat_deg * 1e7), round(o.lon_deg * 1e7), round(o.alt_m * 1e3), int(t * 1e6))
+
+    def protocol_version(self, t, wall):
+        """PROTOCOL_VERSION as PX4: MAVLink 2 (200), 1 (100) the minimum; no hashes."""
+        return ProtocolVersionMessage(200, 100, 200, [0] * 8, [0] * 8)
 
     def autopilot_version(self, t, wall):
         uid = 0x4C46_0000_0000 + self.instance  # "LF" + instance: distinct per instance
