@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 OFFBOARD_ALIVE_S = 0.5  # s: the stream must have a set-point this recent to enter OFFBOARD
 # user modes that need a valid local position to arm in
 ARM_POSITION_MODES = (NavState.POSCTL, NavState.AUTO_LOITER, NavState.AUTO_TAKEOFF,
-                      NavState.OFFBOARD)
+                      NavState.OFFBOARD, NavState.AUTO_MISSION)
 
 
 def offboard_refusal(t: float, sp: TrajectorySetpoint | AttitudeSetpoint | None,

@@ -23,6 +23,7 @@ from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.failsafe import Action
 from fcu_sim.geofence import Geofence
 from fcu_sim.land_detector import LandDetector
+from fcu_sim.mission import MissionExecutor
 from fcu_sim.physics.rotation import euler_to_quat
 from learnfly.px4 import LandedState, NavState, ParamStore
 
@@ -74,6 +75,8 @@ class Commander:
         self._last_thrust = 0.0
         self._est: Estimate | None = None
         self.geofence_breached = False
+        self.mission: MissionExecutor | None = None  # the uploaded mission (AUTO.MISSION)
+        self._cruise = math.nan  # DO_CHANGE_SPEED of the mission, m/s
 
     @property
     def landed_state(self) -> LandedState:
@@ -129,14 +132,15 @@ class Commander:
 
     def set_mode(self, mode: NavState, t: float) -> tuple[bool, str]:
         """Request a mode; returns (accepted, reason). Refusals are temporary (PX4)."""
-        if mode in (NavState.AUTO_MISSION, NavState.MANUAL, NavState.ALTCTL, NavState.ACRO,
-                    NavState.STABILIZED):
-            reason = f"{mode.name} not available without RC or mission"
+        no_mission = mode == NavState.AUTO_MISSION and not (self.mission and self.mission.steps)
+        if mode in (NavState.MANUAL, NavState.ALTCTL, NavState.ACRO,
+                    NavState.STABILIZED) or no_mission:
+            reason = "no mission" if no_mission else f"{mode.name} not available without RC"
             self.say(f"Switching to {mode.name} is not possible: {reason}", 3)
             return False, reason
         est = self._est
         needs_pos = mode in (NavState.POSCTL, NavState.AUTO_LOITER, NavState.AUTO_TAKEOFF,
-                             NavState.AUTO_RTL)
+                             NavState.AUTO_RTL, NavState.AUTO_MISSION)
         if needs_pos and (est is None or not est.position_valid):
             self.say(f"Switching to {mode.name} denied: no local position", 3)
             return False, "no local position"
@@ -258,6 +262,10 @@ class Commander:
             self._auto_sp_pos = pos.copy()
         elif mode == NavState.DESCEND:
             self._target_yaw = yaw
+        elif mode == NavState.AUTO_MISSION:
+            self.mission.start(pos, self.landed_state == LandedState.ON_GROUND,
+                               float(self.home[2]), self.params["MIS_TAKEOFF_ALT"])
+            self._target, self._target_yaw, self._auto_sp_pos = pos, yaw, pos.copy()
         if mode == NavState.AUTO_LAND and self.landed_state == LandedState.IN_AIR:
             self.landed_state = LandedState.LANDING
 
@@ -271,6 +279,8 @@ class Commander:
             sp.velocity[2] = self.params["MPC_LAND_SPEED"]
             sp.yaw = self._target_yaw
             return sp
+        if mode == NavState.AUTO_MISSION:
+            return self._mission_sp(t, est)
         if mode == NavState.DESCEND:
             return AttitudeSetpoint(euler_to_quat(0.0, 0.0, self._target_yaw),
                                     0.9 * self.params["MPC_THR_HOVER"])
@@ -286,12 +296,31 @@ class Commander:
             return sp
         return TrajectorySetpoint.hold(self._target, self._target_yaw)
 
+    def _mission_sp(self, t: float, est: Estimate) -> TrajectorySetpoint:
+        """AUTO.MISSION: fly the executor's directive (:mod:`fcu_sim.mission`)."""
+        d = self.mission.target(t, est.position, self.params, float(self.home[2]))
+        self._cruise = d.cruise
+        if d.kind in ("land", "rtl", "hold"):
+            mode = {"land": NavState.AUTO_LAND, "rtl": NavState.AUTO_RTL,
+                    "hold": NavState.AUTO_LOITER}[d.kind]
+            if d.kind == "land":
+                self.mission.advance()  # MISSION_ITEM_REACHED when the descent starts
+            self.user_mode = mode
+            self._enter(mode, t)
+            if d.kind == "hold":
+                self.say("Mission finished, holding", 6)
+            return self._setpoint(t, est)
+        self._target = d.target
+        self._target_yaw = d.yaw if math.isfinite(d.yaw) else self._target_yaw
+        return self._auto_track(t)
+
     def _auto_track(self, t: float) -> TrajectorySetpoint:
         """The auto modes' moving set-point (:func:`fcu_sim.control.auto_trajectory.auto_step`)."""
         if self._auto_sp_pos is None:
             self._auto_sp_pos = self._target.copy()
+        cruise = self._cruise if self.nav_state == NavState.AUTO_MISSION else math.nan
         sp = auto_step(self._auto_sp_pos, self._target, self._target_yaw, self.params,
-                       1.0 / self.outer_hz)
+                       1.0 / self.outer_hz, cruise)
         self._auto_sp_pos = sp.position.copy()
         return sp
 
@@ -306,7 +335,8 @@ class Commander:
             up_v = np.isfinite(sp.velocity[2]) and sp.velocity[2] < -0.1
             up_a = np.isfinite(sp.acceleration[2]) and sp.acceleration[2] < -0.1
             return bool(above or up_v or up_a)
-        if self.nav_state in (NavState.AUTO_LOITER, NavState.POSCTL) and self._target is not None:
+        if self.nav_state in (NavState.AUTO_LOITER, NavState.POSCTL, NavState.AUTO_MISSION) \
+                and self._target is not None:
             return bool(self._target[2] < est.position[2] - 0.2)
         return False
 
@@ -359,4 +389,4 @@ class Commander:
 
 
 _AUTO_TRANSIENT = (NavState.AUTO_LAND, NavState.AUTO_TAKEOFF, NavState.AUTO_RTL,
-                   NavState.DESCEND)
+                   NavState.DESCEND, NavState.AUTO_MISSION)

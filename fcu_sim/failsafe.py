@@ -21,7 +21,7 @@ SEV_WARNING = 4  # MAV_SEVERITY_WARNING
 
 # modes that fly on the estimated position (an offboard stream of position set-points too)
 POSITION_MODES = (NavState.AUTO_LOITER, NavState.POSCTL, NavState.AUTO_RTL,
-                  NavState.AUTO_TAKEOFF, NavState.AUTO_LAND)
+                  NavState.AUTO_TAKEOFF, NavState.AUTO_LAND, NavState.AUTO_MISSION)
 
 
 class Action(enum.Enum):

@@ -17,7 +17,7 @@ Z_BRAKE_ACC = 0.7  # m/s²: vertical braking of the auto set-point (smooth take-
 
 
 def auto_step(sp_pos: np.ndarray, target: np.ndarray, yaw: float, params: ParamStore,
-              dt: float) -> TrajectorySetpoint:
+              dt: float, cruise: float = math.nan) -> TrajectorySetpoint:
     """One step of the moving set-point from ``sp_pos`` towards ``target``.
 
     Parameters
@@ -30,6 +30,9 @@ def auto_step(sp_pos: np.ndarray, target: np.ndarray, yaw: float, params: ParamS
         ``MPC_ACC_HOR``, ``MPC_XY_CRUISE``, ``MPC_TKO_SPEED``, ``MPC_Z_VEL_MAX_DN``.
     dt : float
         Step, s (the position-loop period).
+    cruise : float
+        Horizontal cruise speed, m/s (a mission's DO_CHANGE_SPEED); NaN: ``MPC_XY_CRUISE``.
+        Either is capped at ``MPC_XY_VEL_MAX``.
 
     Returns
     -------
@@ -42,7 +45,8 @@ def auto_step(sp_pos: np.ndarray, target: np.ndarray, yaw: float, params: ParamS
     step = np.zeros(3)
     dxy = float(np.linalg.norm(delta[:2]))
     if dxy > 1e-9:
-        speed = min(params["MPC_XY_CRUISE"], math.sqrt(2.0 * acc * dxy))
+        v = cruise if math.isfinite(cruise) and cruise > 0 else params["MPC_XY_CRUISE"]
+        speed = min(v, params["MPC_XY_VEL_MAX"], math.sqrt(2.0 * acc * dxy))
         step[:2] = delta[:2] / dxy * min(dxy, speed * dt)
     vz_max = params["MPC_TKO_SPEED"] if delta[2] < 0 else params["MPC_Z_VEL_MAX_DN"]
     vz = min(vz_max, math.sqrt(2.0 * Z_BRAKE_ACC * abs(delta[2])))

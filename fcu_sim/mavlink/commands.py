@@ -93,6 +93,15 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         return _ok(cmd.set_mode(NavState.AUTO_LOITER, t)[0]), []
     if command == mav.MAV_CMD_DO_SET_MODE:
         return set_mode(ep, p[0], p[1], p[2], t), []
+    if command == mav.MAV_CMD_MISSION_START:
+        ex = cmd.mission
+        if ex is None:
+            cmd.say("Mission start denied: no mission", 3)
+            return DENIED, []
+        first = int(p[0]) if math.isfinite(p[0]) and p[0] > 0 else ex.current
+        if first != ex.current and not ex.set_current(first):
+            return DENIED, []
+        return _ok(cmd.set_mode(NavState.AUTO_MISSION, t)[0]), []
     if command == mav.MAV_CMD_DO_REPOSITION:
         target = ep.target_from_geodetic(p[4], p[5], p[6])
         yaw = math.radians(p[3]) if math.isfinite(p[3]) else math.nan

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from fcu_sim.mavlink import offboard, services
+from fcu_sim.mavlink import mission_protocol, offboard, services
 from fcu_sim.mavlink.commands import run_command, set_mode
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from fcu_sim.mavlink.streams import StreamSchedule
@@ -56,6 +56,8 @@ class Endpoint:
         self.cfg = config
         self.schedules = {name: StreamSchedule(kind) for name, kind in links.items()}
         self.telemetry = TelemetryBuilder(sim, config.origin, config.instance)
+        self.missions = mission_protocol.MissionManager()
+        self.telemetry.register(42, lambda t, wall: mission_protocol.mission_current(self, t))
         self.counters: Counter[str] = Counter()
         self._last_refusal_text: dict[str, float] = {}
         self.last_param_list: dict[str, float] = {}
@@ -76,6 +78,8 @@ class Endpoint:
                 msg = self._build(msg_id, t, wall)
                 if msg is not None:
                     out.append((name, msg))
+        out.extend(self.missions.tick(self, t))
+        out.extend(mission_protocol.mission_events(self, t, wall))
         msgs = self.sim.commander.messages
         while msgs:
             severity, text = msgs.popleft()
@@ -194,6 +198,7 @@ class Endpoint:
 
 _HANDLERS = {
     **services.HANDLERS,
+    **mission_protocol.HANDLERS,
     **offboard.HANDLERS,
     "COMMAND_LONG": Endpoint.on_command_long,
     "COMMAND_INT": Endpoint.on_command_int,

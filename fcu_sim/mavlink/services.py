@@ -1,8 +1,8 @@
 """The endpoint's MAVLink services that do not fly the vehicle: PING and TIMESYNC, the
-parameter protocol, the mission protocol (there is no mission), MAVLink FTP (not emulated:
-NAK), SET_GPS_GLOBAL_ORIGIN and SETUP_SIGNING (ignored). Handlers of
-:class:`fcu_sim.mavlink.endpoint.Endpoint`:
-``handler(ep, msg, link, t, wall) -> Out``, PX4's rules (``docs/fcu_sim.md``).
+parameter protocol, MAVLink FTP (not emulated: NAK), SET_GPS_GLOBAL_ORIGIN and
+SETUP_SIGNING (ignored); the mission protocol is :mod:`.mission_protocol`. Handlers of
+:class:`fcu_sim.mavlink.endpoint.Endpoint`: ``handler(ep, msg, link, t, wall) -> Out``,
+PX4's rules (``docs/fcu_sim.md``).
 """
 
 from __future__ import annotations
@@ -92,42 +92,6 @@ def on_param_set(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
     return [(None, _param_value(ep, name))]  # echo on every link, as PX4
 
 
-# -- missions: there is none
-def on_mission_request_list(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """MISSION_COUNT 0: there is no mission, fence or rally."""
-    if not ep.for_us(msg):
-        return []
-    return [(link, mav.MAVLink_mission_count_message(
-        msg.get_srcSystem(), msg.get_srcComponent(), 0, msg.mission_type))]
-
-
-def on_mission_count(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """An empty upload is ACCEPTED, any other UNSUPPORTED."""
-    if not ep.for_us(msg):
-        return []
-    result = mav.MAV_MISSION_ACCEPTED if msg.count == 0 else mav.MAV_MISSION_UNSUPPORTED
-    return [(link, mav.MAVLink_mission_ack_message(
-        msg.get_srcSystem(), msg.get_srcComponent(), result, msg.mission_type))]
-
-
-def on_mission_clear_all(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """Always ACCEPTED (there is nothing to clear)."""
-    if not ep.for_us(msg):
-        return []
-    return [(link, mav.MAVLink_mission_ack_message(
-        msg.get_srcSystem(), msg.get_srcComponent(), mav.MAV_MISSION_ACCEPTED,
-        msg.mission_type))]
-
-
-def on_mission_request(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """MISSION_ACK INVALID_SEQUENCE: there is no item to send."""
-    if not ep.for_us(msg):
-        return []
-    return [(link, mav.MAVLink_mission_ack_message(
-        msg.get_srcSystem(), msg.get_srcComponent(), mav.MAV_MISSION_INVALID_SEQUENCE,
-        msg.mission_type))]
-
-
 def on_file_transfer_protocol(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
     """MAVLink FTP is not emulated: NAK every request with FileNotFound (10), so that
     clients that try it first (MAVProxy's parameter download) fall back at once."""
@@ -177,11 +141,6 @@ HANDLERS = {
     "PARAM_REQUEST_LIST": on_param_request_list,
     "PARAM_REQUEST_READ": on_param_request_read,
     "PARAM_SET": on_param_set,
-    "MISSION_REQUEST_LIST": on_mission_request_list,
-    "MISSION_COUNT": on_mission_count,
-    "MISSION_CLEAR_ALL": on_mission_clear_all,
-    "MISSION_REQUEST_INT": on_mission_request,
-    "MISSION_REQUEST": on_mission_request,
     "FILE_TRANSFER_PROTOCOL": on_file_transfer_protocol,
     "SETUP_SIGNING": on_setup_signing,
     "SET_GPS_GLOBAL_ORIGIN": on_set_gps_global_origin,

@@ -26,6 +26,7 @@ DEFAULT_RATES: dict[int, tuple[str, float, float]] = {
     83: ("ATTITUDE_TARGET", 10.0, 2.0),
     85: ("POSITION_TARGET_LOCAL_NED", 10.0, 2.0),
     49: ("GPS_GLOBAL_ORIGIN", 1.0, 0.1),  # PX4 v1.14 mavlink_main.cpp, onboard / normal
+    42: ("MISSION_CURRENT", 1.0, 1.0),  # also sent on every change
 }
 # PX4 refuses to change these (MavlinkReceiver::set_message_interval: PX4_ERROR -> FAILED)
 UNCONFIGURABLE = {0: "HEARTBEAT"}

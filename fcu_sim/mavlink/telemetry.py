@@ -61,6 +61,10 @@ class TelemetryBuilder:
             300: self.protocol_version,
         }
 
+    def register(self, msg_id: int, fn) -> None:
+        """Add a builder ``fn(t, wall)`` for a message whose state lives elsewhere."""
+        self._builders[msg_id] = fn
+
     def known(self, msg_id: int) -> bool:
         return msg_id in self._builders
 

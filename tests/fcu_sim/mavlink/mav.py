@@ -119,7 +119,13 @@ class Streamer:
 
 
 def take_off(c: Client, altitude: float = 2.0, timeout: float = 30.0):
-    """Arm, NAV_TAKEOFF to ``altitude`` (param7 AMSL from HOME_POSITION), wait for Hold."""
+    """Arm, NAV_TAKEOFF to ``altitude`` (param7 AMSL from HOME_POSITION), wait for Hold.
+
+    ``MIS_TAKEOFF_ALT`` is set to ``altitude`` first, as MAVSDK's ``set_takeoff_altitude``:
+    PX4 raises a NAV_TAKEOFF below it to it."""
+    c.mav.param_set_send(c.sysid, 1, b"MIS_TAKEOFF_ALT", altitude, 9)
+    echo = c.recv("PARAM_VALUE", 5.0, cond=lambda m: m.param_id == "MIS_TAKEOFF_ALT")
+    assert echo is not None and abs(echo.param_value - altitude) < 1e-6
     home = c.recv("HOME_POSITION", 10.0)
     assert home is not None
     prearm = 1 << 28  # MAV_SYS_STATUS_PREARM_CHECK: armable
