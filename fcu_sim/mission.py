@@ -10,7 +10,8 @@ answer with the auto modes' moving set-point. As PX4's navigator (``mission_bloc
   it holds param1 seconds; NAV_LOITER_TIME holds param1 seconds at its position;
 * NAV_TAKEOFF climbs at the current horizontal position (raised to ``MIS_TAKEOFF_ALT``);
 * NAV_LAND flies to its position (NaN keeps the current one) and lands, in AUTO.MISSION;
-* NAV_RETURN_TO_LAUNCH hands over to AUTO.RTL; DO_CHANGE_SPEED sets the cruise speed;
+* NAV_RETURN_TO_LAUNCH hands over to AUTO.RTL (not reported reached, as PX4);
+  DO_CHANGE_SPEED sets the cruise speed;
 * starting on the ground inserts a take-off to ``MIS_TAKEOFF_ALT``; after the last item
   the vehicle holds there (AUTO.LOITER).
 
@@ -103,8 +104,8 @@ class MissionExecutor:
                     self.cruise = step.speed
                 self.advance()
                 continue
-            if step.command == RTL:
-                self.advance()
+            if step.command == RTL:  # handed over to AUTO.RTL, never reported reached (as
+                self.advance(report=False)  # PX4 v1.14; MAVSDK accepts both)
                 return Directive("rtl")
             if self._target is None:
                 self._target = self._resolve(step, position, params, home_z)
@@ -148,7 +149,12 @@ class MissionExecutor:
             self._hold_since = t
         return t - self._hold_since >= step.hold
 
-    def advance(self) -> None:
-        self.reached.append(self.steps[self.current].seq)
+    def advance(self, report: bool = True) -> None:
+        """The current item is done: queue its MISSION_ITEM_REACHED, go to the next."""
+        if report:
+            self.reached.append(self.steps[self.current].seq)
         self.current += 1
+        # every item executed (the last one handed over to RTL or landing): COMPLETE, which
+        # is what MAVSDK's is_mission_finished waits for once MISSION_CURRENT has a state
+        self.finished = self.current >= len(self.steps)
         self._target, self._hold_since = None, math.nan

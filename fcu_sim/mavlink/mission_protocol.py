@@ -151,6 +151,9 @@ def to_step(item, origin) -> Step:
 def _commit(ep: Endpoint, mission_type: int, items: list) -> None:
     mm = ep.missions
     mm.plans[mission_type] = items
+    kinds = {0: "mission", 1: "fence", 2: "rally"}
+    ep.events.append(f"{kinds[mission_type]} of {len(items)} items: "
+                     + " ".join(str(i.command) for i in items))
     if mission_type != 0:
         return
     cmd = ep.sim.commander

@@ -123,7 +123,7 @@ def test_four_waypoint_mission_each_reached_within_its_radius_then_rtl_and_land(
         if sim.nav_state == NavState.AUTO_MISSION and ep.sim.commander.mission.current >= 3:
             sp = sim.autopilot.active_setpoint  # the auto set-point moves at the cruise speed
             peak_v = max(peak_v, float(np.linalg.norm(sp.velocity[:2])))
-    assert reached == list(range(len(items)))
+    assert reached == list(range(len(items) - 1))  # RTL: handed over, not "reached" (PX4)
     wp_seqs = [k for k, it in enumerate(items) if it.command == 16]
     for seq, (n, e, h) in zip(wp_seqs, wps, strict=True):
         p = at[seq]
