@@ -104,6 +104,7 @@ class Commander:
                 return False, reason
         self.armed = True
         self._armed_time = t
+        self.geofence_breached = False  # armed outside (forced): the fence acts in the air
         self.land_detector.on_arm()
         self.failsafe = False
         est = self._est
@@ -244,7 +245,8 @@ class Commander:
         if mode in (NavState.AUTO_LOITER, NavState.POSCTL):
             vel = est.velocity if est is not None else np.zeros(3)
             brake = vel * np.linalg.norm(vel) / (2.0 * self.params["MPC_ACC_HOR"])
-            self._target = pos + brake
+            self._target = pos + brake if self.geofence is None else \
+                self.geofence.clip(pos + brake)  # never hold outside the fence
             self._target_yaw = yaw
             self._auto_sp_pos = pos.copy()
         elif mode == NavState.AUTO_TAKEOFF:
@@ -340,6 +342,13 @@ class Commander:
             return bool(self._target[2] < est.position[2] - 0.2)
         return False
 
+    def _fence_ok(self, est: Estimate) -> bool:
+        """Inside the fence, and (``GF_PREDICT``) so is where braking would stop."""
+        if not self.geofence.contains(est.position):
+            return False
+        return not int(self.params["GF_PREDICT"]) or self.geofence.contains(
+            self.geofence.predicted(est.position, est.velocity, self.params["MPC_ACC_HOR"]))
+
     def _auto_disarm(self, t: float) -> None:
         p = self.params
         if self.landed_state != LandedState.ON_GROUND:
@@ -363,8 +372,7 @@ class Commander:
             offboard_position_setpoints=isinstance(self.offboard_sp, TrajectorySetpoint),
             offboard_sp_time=self.offboard_sp_time, active=self.failsafe,
             hold_until=self._failsafe_hold_until,
-            geofence_contains=None if self.geofence is None else
-            self.geofence.contains(est.position),
+            geofence_contains=None if self.geofence is None else self._fence_ok(est),
             geofence_breached=self.geofence_breached), self.params)
         for severity, text in d.messages:
             self.say(text, severity)

@@ -107,7 +107,9 @@ def _geofence(s: Situation, params: ParamStore) -> Decision:
     """A new breach of the arena box by the estimated position (as PX4): ``GF_ACTION``
     0 none, 1 warn, 2 hold then land, 3 return, 4 terminate, 5 land."""
     inside = bool(s.geofence_contains) or not s.position_valid
-    if inside or s.geofence_breached or not s.flying:
+    if not s.flying:  # a breach acts in the air: one armed outside (forced) acts at take-off
+        return Decision(geofence_breached=False if inside else s.geofence_breached)
+    if inside or s.geofence_breached:
         return Decision(geofence_breached=not inside)
     action = int(params["GF_ACTION"])
     if action == 0:

@@ -15,6 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+CLIP_INSET = 0.05  # m: a clipped target lies this far inside the fence
+# s: lag of the hold set-point and the position loop when braking (measured on antx: a
+# 7.5 m offboard step at 3.8 m/s stops 0.12 m inside; with 0.1 s it overshoots 0.68 m)
+REACTION_S = 0.3
+
 
 @dataclass(frozen=True)
 class Geofence:
@@ -46,6 +51,21 @@ class Geofence:
         if not m:
             raise ValueError(f"arena {text!r}: expected LxWxH in metres, e.g. 12x6x4")
         return Geofence.arena(*(float(g) for g in m.groups()))
+
+    def clip(self, position_ned, inset: float = CLIP_INSET) -> np.ndarray:
+        """The nearest point ``inset`` metres inside the box (a hold or target inside)."""
+        lo = np.asarray(self.lo) + inset
+        hi = np.asarray(self.hi) - inset
+        return np.clip(np.asarray(position_ned, dtype=float), lo, hi)
+
+    @staticmethod
+    def predicted(position_ned, velocity_ned, accel: float,
+                  reaction: float = REACTION_S) -> np.ndarray:
+        """Where braking at ``accel`` (m/s²) after ``reaction`` s would stop (PX4
+        ``GF_PREDICT``): p + v (|v| / (2 a) + t_r), per axis."""
+        v = np.nan_to_num(np.asarray(velocity_ned, dtype=float))
+        return np.asarray(position_ned, dtype=float) + v * (np.abs(v) / (2.0 * accel)
+                                                             + reaction)
 
     def contains(self, position_ned) -> bool:
         p = np.asarray(position_ned, dtype=float)

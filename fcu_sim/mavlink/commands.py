@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from fcu_sim.mavlink.streams import UNCONFIGURABLE
@@ -104,6 +105,11 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         return _ok(cmd.set_mode(NavState.AUTO_MISSION, t)[0]), []
     if command == mav.MAV_CMD_DO_REPOSITION:
         target = ep.target_from_geodetic(p[4], p[5], p[6])
+        fence = cmd.geofence
+        full = np.where(np.isfinite(target), target, ep.sim.estimate.position)
+        if fence is not None and not fence.contains(full):  # PX4 navigator: not flown
+            cmd.say("Reposition is outside geofence", 2)
+            return DENIED, []
         yaw = math.radians(p[3]) if math.isfinite(p[3]) else math.nan
         ok, reason = cmd.reposition(t, target, yaw)
         if not ok:

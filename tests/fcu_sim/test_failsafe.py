@@ -63,8 +63,12 @@ def test_geofence_ignores_an_invalid_position_and_the_ground():
     p = ParamStore({"GF_ACTION": 2})
     assert evaluate(replace(FLYING, geofence_contains=False, position_valid=False,
                             offboard_position_setpoints=False), p).geofence_breached is False
-    d = evaluate(replace(FLYING, geofence_contains=False, flying=False), p)
-    assert d.action is Action.NONE and d.geofence_breached is True
+    # on the ground nothing acts and the flag is kept (the pre-arm check sets it while
+    # disarmed; arming clears it, so a vehicle armed outside acts at take-off)
+    for flag in (False, True):
+        d = evaluate(replace(FLYING, geofence_contains=False, flying=False,
+                             geofence_breached=flag), p)
+        assert d.action is Action.NONE and d.geofence_breached is flag
     assert evaluate(replace(FLYING, geofence_contains=None), p).geofence_breached is None
 
 
