@@ -157,9 +157,29 @@ def _commit(ep: Endpoint, mission_type: int, items: list) -> None:
     if mission_type != 0:
         return
     cmd = ep.sim.commander
-    cmd.mission = MissionExecutor([to_step(i, ep.origin) for i in items]) if items else None
+    steps = [to_step(i, ep.origin) for i in items]
+    outside = _outside_fence(steps, cmd)
+    if outside is not None:  # PX4's feasibility check: stored, but cannot be started
+        cmd.say(f"Mission rejected: geofence violation for waypoint {outside}", 2)
+        steps = []
+    cmd.mission = MissionExecutor(steps) if steps else None
     if cmd.nav_state == NavState.AUTO_MISSION and cmd.mission is None:
         cmd.set_mode(NavState.AUTO_LOITER, 0.0)
+
+
+def _outside_fence(steps: list[Step], cmd) -> int | None:
+    """The seq of the first item whose position is outside the geofence, if any."""
+    if cmd.geofence is None:
+        return None
+    for s in steps:
+        if np.all(np.isnan(s.position)):
+            continue
+        p = np.where(np.isfinite(s.position), s.position, cmd.home)
+        if s.relative and math.isfinite(s.position[2]):
+            p[2] = cmd.home[2] + s.position[2]
+        if not cmd.geofence.contains(p):
+            return s.seq
+    return None
 
 
 # ---- handlers ---------------------------------------------------------------------------

@@ -127,3 +127,17 @@ def test_forced_arm_outside_is_brought_back_inside():
     assert not sim.arm() and sim.arm(force=True) and sim.takeoff()
     sim.run(10.0)
     assert sim.commander.geofence.contains(sim.body.position)  # held inside, as PX4 acts
+
+
+def test_a_mission_with_a_waypoint_outside_is_rejected_and_cannot_start(flying):
+    from tests.fcu_sim.mavlink.test_mission import _item, _upload
+
+    sim, ep = flying
+    items = [_item(ep, 0, 16, (2.0, 0.0), 2.0, p2=0.3), _item(ep, 1, 16, (8.0, 0.0), 2.0)]
+    assert _upload(ep, items, t=sim.t).type == mav.MAV_MISSION_ACCEPTED  # stored, as PX4
+    assert sim.commander.mission is None
+    assert not sim.commander.set_mode(NavState.AUTO_MISSION, sim.t)[0]
+    chunks = [m.text for _, m in ep.periodic(sim.t, 0.0) if m.get_type() == "STATUSTEXT"]
+    text = "".join(c.decode() if isinstance(c, bytes) else c for c in chunks)  # 50-char chunks
+    assert "Mission rejected: geofence violation for waypoint 1" in text
+    assert fly(sim, 3.0) == 0.0
