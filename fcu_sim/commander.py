@@ -76,7 +76,7 @@ class Commander:
         self._est: Estimate | None = None
         self.geofence_breached = False
         self.mission: MissionExecutor | None = None  # the uploaded mission (AUTO.MISSION)
-        self._cruise = math.nan  # DO_CHANGE_SPEED of the mission, m/s
+        self.cruise = math.nan  # DO_CHANGE_SPEED (command or mission item), m/s
 
     @property
     def landed_state(self) -> LandedState:
@@ -156,7 +156,7 @@ class Commander:
                 return False, reason
         if mode == NavState.AUTO_TAKEOFF and not self.armed:
             return False, "not armed"
-        self.user_mode = mode
+        self.user_mode, self.cruise = mode, math.nan  # a DO_CHANGE_SPEED lasts one mode
         self.failsafe = False
         self._enter(mode, t)
         return True, "accepted"
@@ -301,7 +301,7 @@ class Commander:
     def _mission_sp(self, t: float, est: Estimate) -> TrajectorySetpoint:
         """AUTO.MISSION: fly the executor's directive (:mod:`fcu_sim.mission`)."""
         d = self.mission.target(t, est.position, self.params, float(self.home[2]))
-        self._cruise = d.cruise
+        self.cruise = d.cruise
         if d.kind in ("land", "rtl", "hold"):
             mode = {"land": NavState.AUTO_LAND, "rtl": NavState.AUTO_RTL,
                     "hold": NavState.AUTO_LOITER}[d.kind]
@@ -320,9 +320,8 @@ class Commander:
         """The auto modes' moving set-point (:func:`fcu_sim.control.auto_trajectory.auto_step`)."""
         if self._auto_sp_pos is None:
             self._auto_sp_pos = self._target.copy()
-        cruise = self._cruise if self.nav_state == NavState.AUTO_MISSION else math.nan
         sp = auto_step(self._auto_sp_pos, self._target, self._target_yaw, self.params,
-                       1.0 / self.outer_hz, cruise)
+                       1.0 / self.outer_hz, self.cruise)
         self._auto_sp_pos = sp.position.copy()
         return sp
 

@@ -103,6 +103,13 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         if first != ex.current and not ex.set_current(first):
             return DENIED, []
         return _ok(cmd.set_mode(NavState.AUTO_MISSION, t)[0]), []
+    if command == mav.MAV_CMD_DO_CHANGE_SPEED:  # param2 m/s: the auto modes' cruise speed
+        if not (math.isfinite(p[1]) and p[1] > 0):
+            return DENIED, []
+        cmd.cruise = float(p[1])
+        if cmd.mission is not None:
+            cmd.mission.cruise = float(p[1])
+        return ACCEPTED, []
     if command == mav.MAV_CMD_DO_REPOSITION:
         target = ep.target_from_geodetic(p[4], p[5], p[6])
         fence = cmd.geofence

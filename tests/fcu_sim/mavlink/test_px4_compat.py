@@ -145,3 +145,23 @@ def test_parameters_a_client_reads_are_answered(ep):
                         "api", 0.0, 0.0)
         assert out and pcodec.param_id(out[0][1].param_id) == name, name
     assert len(ep.sim.params.names) == 100
+
+
+def test_do_change_speed_sets_the_cruise_speed_of_a_reposition(ep):
+    sim = ep.sim
+    sim.run(1.0)
+    assert sim.arm() and sim.takeoff()
+    sim.run(8.0)
+    out = _cmd(ep, mav.MAV_CMD_DO_CHANGE_SPEED, 1, 0.8, -1, t=sim.t)
+    assert out[0][1].result == mav.MAV_RESULT_ACCEPTED
+    assert _cmd(ep, mav.MAV_CMD_DO_CHANGE_SPEED, 1, -1, t=sim.t)[0][1].result == \
+        mav.MAV_RESULT_DENIED
+    lat, lon, _ = ep.origin.to_geodetic((4.0, 0.0, 0.0))
+    out = _cmd(ep, mav.MAV_CMD_DO_REPOSITION, -1, 1, 0, NAN, lat, lon, NAN, t=sim.t)
+    assert out[0][1].result == mav.MAV_RESULT_ACCEPTED
+    peak = 0.0
+    for _ in range(800):
+        sim.run(0.01)
+        peak = max(peak, float(np.linalg.norm(sim.autopilot.active_setpoint.velocity[:2])))
+    assert peak == pytest.approx(0.8, abs=1e-6)  # MPC_XY_CRUISE (5 m/s) without it
+    assert sim.body.position[0] == pytest.approx(4.0, abs=0.15)
