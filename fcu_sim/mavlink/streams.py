@@ -1,7 +1,10 @@
 """Telemetry stream scheduling on sim time (pure).
 
-Default rates are PX4's (``docs/fcu_sim.md``): the first number for the onboard / API
-link, the second for the GCS link. SET_MESSAGE_INTERVAL changes one stream of one link
+Default rates are PX4 SITL's (``docs/fcu_sim.md``): the first number for the onboard / API
+link (``mavlink_main.cpp`` ONBOARD mode, v1.14), the second for the GCS link (NORMAL mode
+with the 50 Hz overrides of SITL's ``px4-rc.mavlink``: LOCAL_POSITION_NED,
+GLOBAL_POSITION_INT, ATTITUDE, ATTITUDE_QUATERNION, ATTITUDE_TARGET,
+POSITION_TARGET_LOCAL_NED). SET_MESSAGE_INTERVAL changes one stream of one link
 (interval −1 disables, 0 restores the default); REQUEST_MESSAGE asks for one copy.
 """
 
@@ -15,17 +18,17 @@ DEFAULT_RATES: dict[int, tuple[str, float, float]] = {
     1: ("SYS_STATUS", 5.0, 1.0),
     2: ("SYSTEM_TIME", 1.0, 1.0),
     245: ("EXTENDED_SYS_STATE", 5.0, 1.0),
-    32: ("LOCAL_POSITION_NED", 30.0, 1.0),
-    33: ("GLOBAL_POSITION_INT", 50.0, 5.0),
-    31: ("ATTITUDE_QUATERNION", 50.0, 10.0),
-    30: ("ATTITUDE", 100.0, 15.0),
+    32: ("LOCAL_POSITION_NED", 30.0, 50.0),
+    33: ("GLOBAL_POSITION_INT", 50.0, 50.0),
+    31: ("ATTITUDE_QUATERNION", 50.0, 50.0),
+    30: ("ATTITUDE", 100.0, 50.0),
     242: ("HOME_POSITION", 0.5, 0.5),
     24: ("GPS_RAW_INT", 5.0, 1.0),
     147: ("BATTERY_STATUS", 0.5, 0.5),
     74: ("VFR_HUD", 4.0, 4.0),
-    83: ("ATTITUDE_TARGET", 10.0, 2.0),
-    85: ("POSITION_TARGET_LOCAL_NED", 10.0, 2.0),
-    49: ("GPS_GLOBAL_ORIGIN", 1.0, 0.1),  # PX4 v1.14 mavlink_main.cpp, onboard / normal
+    83: ("ATTITUDE_TARGET", 10.0, 50.0),
+    85: ("POSITION_TARGET_LOCAL_NED", 10.0, 50.0),
+    49: ("GPS_GLOBAL_ORIGIN", 1.0, 0.1),
     42: ("MISSION_CURRENT", 1.0, 1.0),  # also sent on every change
 }
 # PX4 refuses to change these (MavlinkReceiver::set_message_interval: PX4_ERROR -> FAILED)
