@@ -165,3 +165,13 @@ def test_do_change_speed_sets_the_cruise_speed_of_a_reposition(ep):
         peak = max(peak, float(np.linalg.norm(sim.autopilot.active_setpoint.velocity[:2])))
     assert peak == pytest.approx(0.8, abs=1e-6)  # MPC_XY_CRUISE (5 m/s) without it
     assert sim.body.position[0] == pytest.approx(4.0, abs=0.15)
+
+
+def test_autopilot_version_capabilities_are_what_is_implemented(ep):
+    caps = _cmd(ep, mav.MAV_CMD_REQUEST_MESSAGE, 148)[1][1].capabilities
+    for bit in ("MISSION_INT", "MISSION_FLOAT", "MISSION_FENCE", "MISSION_RALLY", "COMMAND_INT",
+                "PARAM_ENCODE_BYTEWISE", "MAVLINK2", "SET_POSITION_TARGET_LOCAL_NED"):
+        assert caps & getattr(mav, f"MAV_PROTOCOL_CAPABILITY_{bit}"), bit
+    for bit in ("FTP", "TERRAIN", "FLIGHT_TERMINATION", "COMPASS_CALIBRATION",
+                "COMPONENT_IMPLEMENTS_GIMBAL_MANAGER", "PARAM_ENCODE_C_CAST"):
+        assert not caps & getattr(mav, f"MAV_PROTOCOL_CAPABILITY_{bit}"), bit
