@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from fcu_sim.mavlink import offboard, services
+from fcu_sim.mavlink import mission_protocol, offboard, services
 from fcu_sim.mavlink.commands import run_command, set_mode
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from fcu_sim.mavlink.streams import StreamSchedule
@@ -56,6 +56,8 @@ class Endpoint:
         self.cfg = config
         self.schedules = {name: StreamSchedule(kind) for name, kind in links.items()}
         self.telemetry = TelemetryBuilder(sim, config.origin, config.instance)
+        self.missions = mission_protocol.MissionManager()
+        self.telemetry.register(42, lambda t, wall: mission_protocol.mission_current(self, t))
         self.counters: Counter[str] = Counter()
         self._last_refusal_text: dict[str, float] = {}
         self.last_param_list: dict[str, float] = {}
@@ -76,6 +78,8 @@ class Endpoint:
                 msg = self._build(msg_id, t, wall)
                 if msg is not None:
                     out.append((name, msg))
+        out.extend(self.missions.tick(self, t))
+        out.extend(mission_protocol.mission_events(self, t, wall))
         msgs = self.sim.commander.messages
         while msgs:
             severity, text = msgs.popleft()
@@ -169,22 +173,32 @@ class Endpoint:
         msg = self._build(msg_id, t, wall)
         return [] if msg is None else [(link, msg)]
 
+    @property
+    def origin(self) -> GeodeticOrigin:
+        """The geodetic origin of the local frame (``cfg.origin`` until
+        SET_GPS_GLOBAL_ORIGIN)."""
+        return self.telemetry.origin
+
+    def set_origin(self, origin: GeodeticOrigin) -> None:
+        self.telemetry.origin = origin
+
     def home_amsl(self) -> float:
-        return self.cfg.origin.alt_m - float(self.sim.commander.home[2])
+        return self.origin.alt_m - float(self.sim.commander.home[2])
 
     def target_from_geodetic(self, lat: float, lon: float, alt: float) -> np.ndarray:
         """NED target; NaN (or 0 for lat/lon, as PX4 treats an unset int) keeps a coordinate."""
         pos = np.full(3, math.nan)
         if math.isfinite(lat) and math.isfinite(lon) and not (lat == 0 and lon == 0):
-            n, e, _ = self.cfg.origin.to_ned(lat, lon, self.cfg.origin.alt_m)
+            n, e, _ = self.origin.to_ned(lat, lon, self.origin.alt_m)
             pos[0], pos[1] = n, e
         if math.isfinite(alt):
-            pos[2] = self.cfg.origin.alt_m - alt
+            pos[2] = self.origin.alt_m - alt
         return pos
 
 
 _HANDLERS = {
     **services.HANDLERS,
+    **mission_protocol.HANDLERS,
     **offboard.HANDLERS,
     "COMMAND_LONG": Endpoint.on_command_long,
     "COMMAND_INT": Endpoint.on_command_int,

@@ -1,7 +1,8 @@
 """The endpoint's MAVLink services that do not fly the vehicle: PING and TIMESYNC, the
-parameter protocol, the mission protocol (there is no mission), MAVLink FTP (not emulated:
-NAK) and SETUP_SIGNING (ignored). Handlers of :class:`fcu_sim.mavlink.endpoint.Endpoint`:
-``handler(ep, msg, link, t, wall) -> Out``, PX4's rules (``docs/fcu_sim.md``).
+parameter protocol, MAVLink FTP (not emulated: NAK), SET_GPS_GLOBAL_ORIGIN and
+SETUP_SIGNING (ignored); the mission protocol is :mod:`.mission_protocol`. Handlers of
+:class:`fcu_sim.mavlink.endpoint.Endpoint`: ``handler(ep, msg, link, t, wall) -> Out``,
+PX4's rules (``docs/fcu_sim.md``).
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ from typing import TYPE_CHECKING
 from pymavlink.dialects.v20 import common as mav
 
 from fcu_sim.mavlink import params as pcodec
-from learnfly.px4 import ParamError
+from fcu_sim.mavlink.geodetic import GeodeticOrigin
+from learnfly.px4 import LandedState, ParamError
 
 PARAM_LIST_PERIOD = 0.5  # s: a flood of PARAM_REQUEST_LIST gets one answer per period
 
@@ -90,42 +92,6 @@ def on_param_set(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
     return [(None, _param_value(ep, name))]  # echo on every link, as PX4
 
 
-# -- missions: there is none
-def on_mission_request_list(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """MISSION_COUNT 0: there is no mission, fence or rally."""
-    if not ep.for_us(msg):
-        return []
-    return [(link, mav.MAVLink_mission_count_message(
-        msg.get_srcSystem(), msg.get_srcComponent(), 0, msg.mission_type))]
-
-
-def on_mission_count(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """An empty upload is ACCEPTED, any other UNSUPPORTED."""
-    if not ep.for_us(msg):
-        return []
-    result = mav.MAV_MISSION_ACCEPTED if msg.count == 0 else mav.MAV_MISSION_UNSUPPORTED
-    return [(link, mav.MAVLink_mission_ack_message(
-        msg.get_srcSystem(), msg.get_srcComponent(), result, msg.mission_type))]
-
-
-def on_mission_clear_all(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """Always ACCEPTED (there is nothing to clear)."""
-    if not ep.for_us(msg):
-        return []
-    return [(link, mav.MAVLink_mission_ack_message(
-        msg.get_srcSystem(), msg.get_srcComponent(), mav.MAV_MISSION_ACCEPTED,
-        msg.mission_type))]
-
-
-def on_mission_request(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """MISSION_ACK INVALID_SEQUENCE: there is no item to send."""
-    if not ep.for_us(msg):
-        return []
-    return [(link, mav.MAVLink_mission_ack_message(
-        msg.get_srcSystem(), msg.get_srcComponent(), mav.MAV_MISSION_INVALID_SEQUENCE,
-        msg.mission_type))]
-
-
 def on_file_transfer_protocol(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
     """MAVLink FTP is not emulated: NAK every request with FileNotFound (10), so that
     clients that try it first (MAVProxy's parameter download) fall back at once."""
@@ -146,6 +112,22 @@ def on_file_transfer_protocol(ep: Endpoint, msg, link: str, t: float, wall: floa
         0, msg.get_srcSystem(), msg.get_srcComponent(), list(nak)))]
 
 
+# -- the geodetic origin
+def on_set_gps_global_origin(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """SET_GPS_GLOBAL_ORIGIN: a new origin of the local frame while on the ground (EKF2
+    takes it only when not in air); GPS_GLOBAL_ORIGIN on every link. The local position
+    does not move: the global position, home's and DO_REPOSITION targets shift."""
+    if msg.target_system not in (0, ep.cfg.sysid):
+        return []
+    if ep.sim.commander.landed_state != LandedState.ON_GROUND:
+        ep.refuse(t, "SET_GPS_GLOBAL_ORIGIN", "the origin can only change on the ground")
+        return []
+    ep.set_origin(GeodeticOrigin(msg.latitude * 1e-7, msg.longitude * 1e-7,
+                                 msg.altitude * 1e-3))
+    ep.events.append(f"new global origin {ep.origin}")
+    return [(None, ep.telemetry.build(49, t, wall))]
+
+
 def on_setup_signing(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
     """Ignored: keys never travel over the link."""
     # never accept, forward or log a key sent over the air: keys come from --signing-key
@@ -159,11 +141,7 @@ HANDLERS = {
     "PARAM_REQUEST_LIST": on_param_request_list,
     "PARAM_REQUEST_READ": on_param_request_read,
     "PARAM_SET": on_param_set,
-    "MISSION_REQUEST_LIST": on_mission_request_list,
-    "MISSION_COUNT": on_mission_count,
-    "MISSION_CLEAR_ALL": on_mission_clear_all,
-    "MISSION_REQUEST_INT": on_mission_request,
-    "MISSION_REQUEST": on_mission_request,
     "FILE_TRANSFER_PROTOCOL": on_file_transfer_protocol,
     "SETUP_SIGNING": on_setup_signing,
+    "SET_GPS_GLOBAL_ORIGIN": on_set_gps_global_origin,
 }
