@@ -23,6 +23,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from gcs.arena import load_arena
 from learnfly.supervision import describe_exit
 
 log = logging.getLogger("gcs")
@@ -85,8 +86,8 @@ class Launcher:
         self._spawn("fcu_sim", fcu)
         self._spawn("fcc", ["fcc.process", "--vehicle", self.vehicle, "--fcu",
                             f"udpin://127.0.0.1:{api}", "--zenoh-connect",
-                            self.zenoh, "--speed", f"{self.speed:g}", "--arena", self.arena,
-                            *self._parent])
+                            self.zenoh, "--speed", f"{self.speed:g}", "--arena",
+                            str(load_arena(self.arena).source), *self._parent])
         (self.run_dir / "pids.json").write_text(json.dumps(
             {c.name: c.proc.pid for c in self.children} | {"gcs": os.getpid()}))
         threading.Thread(target=self._watch, name="launcher-watch", daemon=True).start()
