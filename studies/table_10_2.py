@@ -53,7 +53,7 @@ from gcs.transfer import (  # noqa: E402
     transfer_setpoints,
     weighted_norm,
 )
-from learnfly.parallel import run_map  # noqa: E402
+from learnfly.parallel import add_executor_args, executor_from_args, run_map  # noqa: E402
 
 WS, XS, WT, XT = 4.0, 0.7, 1.0, 0.8  # eq. (10.8)-(10.9)
 M_1011 = ((0.823, 1.464, 1.0), (0.043, 0.272, 1.0))  # eq. (10.11)
@@ -149,12 +149,13 @@ def run_target(task) -> dict:
     return out
 
 
-def run_study(cfg: StudyConfig, samples: int, seed: int = 0, workers: int | None = None):
+def run_study(cfg: StudyConfig, samples: int, seed: int = 0, workers: int | None = None,
+              executor=None):
     M = design_map(cfg)
     U1_L, src_norms = source_table(cfg, seed)
     U2 = transfer_setpoints(M, U1_L, cfg.t_ilc, cfg.hold)
     res = run_map(run_target, [(cfg, U2, k, seed) for k in range(samples)], workers=workers,
-                  chunksize=max(1, samples // 20))
+                  executor=executor, chunksize=max(1, samples // 20))
     i = 0 if cfg.first == "trial1" else 1
     norms = {n: np.array([r[n] for r in res]) for n in ("TL", "No TL")}
     first = {n: v[:, i] for n, v in norms.items()}
@@ -191,7 +192,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--workers", type=int, default=None, help="default: all cores")
+    add_executor_args(ap)
     ap.add_argument("--variant", nargs="+", default=["default"],
                     help=f"open-choice variants: {', '.join(VARIANTS)} or 'all'")
     ap.add_argument("--json", action="store_true")
@@ -203,7 +204,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
             ap.error(f"unknown variant {name!r}; known: {', '.join(VARIANTS)}")
         cfg = replace(StudyConfig(), **VARIANTS[name])
         t0 = time.perf_counter()
-        r = run_study(cfg, args.samples, args.seed, args.workers)
+        with executor_from_args(args) as ex:
+            r = run_study(cfg, args.samples, args.seed, args.workers, ex)
         r["variant"], r["wall_s"] = name, time.perf_counter() - t0
         rows.append(r)
         if len(names) == 1:

@@ -41,7 +41,7 @@ import control  # noqa: E402
 import numpy as np  # noqa: E402
 
 from gcs.learning import KalmanILC, SILCParams, SmootherILC, lift_continuous, steady_state
-from learnfly.parallel import run_map
+from learnfly.parallel import add_executor_args, executor_from_args, run_map
 
 WN, XI = 1.8, 0.8  # eq. (9.10) nominal
 THESIS = {  # level % -> alg -> ((first mean, std), (steady mean, std)); Tables 9.2, 9.3
@@ -137,10 +137,11 @@ def run_plant(task: tuple[StudyConfig, float, int, int, int]) -> dict:
 
 
 def run_study(cfg: StudyConfig, level_pct: int, plants: int, repeats: int, seed: int = 0,
-              workers: int | None = None) -> dict:
+              workers: int | None = None, executor=None) -> dict:
     """Monte Carlo for one uncertainty level; per-plant means and the table statistics."""
     tasks = [(cfg, level_pct / 100.0, p, repeats, seed) for p in range(plants)]
-    res = run_map(run_plant, tasks, workers=workers, chunksize=max(1, plants // 20))
+    res = run_map(run_plant, tasks, workers=workers, executor=executor,
+                  chunksize=max(1, plants // 20))
     per_plant = {a: np.array([r[a].mean(axis=0) for r in res]) for a in ("S-ILC", "K-ILC")}
     summary = {"level": level_pct, "plants": plants, "repeats": repeats}
     for a, norms in per_plant.items():
@@ -216,7 +217,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--plants", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--workers", type=int, default=None, help="default: all cores")
+    add_executor_args(ap)
     ap.add_argument("--variant", nargs="+", default=["default"],
                     help=f"open-choice variants: {', '.join(VARIANTS)} or 'all'")
     ap.add_argument("--json", action="store_true", help="also print the summaries as JSON")
@@ -229,8 +230,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
             ap.error(f"unknown variant {name!r}; known: {', '.join(VARIANTS)}")
         cfg = replace(StudyConfig(), **VARIANTS[name])
         t0 = time.perf_counter()
-        rows = [run_study(cfg, lv, args.plants, args.repeats, args.seed, args.workers)
-                for lv in args.uncertainty]
+        with executor_from_args(args) as ex:
+            rows = [run_study(cfg, lv, args.plants, args.repeats, args.seed, args.workers, ex)
+                    for lv in args.uncertainty]
         wall = time.perf_counter() - t0
         for r in rows:
             r["variant"], r["config"] = name, asdict(cfg)
