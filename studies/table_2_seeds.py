@@ -15,7 +15,6 @@ mean +- std and min-max over the seeds, beside the default seed (1) and the thes
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -23,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from learnfly.parallel import run_map
+from studies.output import write_json
 from studies.table_2_1 import THESIS_2_1, cases_2_1, run_stair
 from studies.table_2_2 import THESIS_2_2, cases_2_2
 
@@ -84,10 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     for t in tables:
         out[t] = study(t, a.step, a.seeds, a.workers)
         print(format_table(t, out[t]), flush=True)
-    if a.json is not None:
-        a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(out, indent=1))
-        print(f"wrote {a.json}")
+    write_json(a.json, out)
     return 0
 
 

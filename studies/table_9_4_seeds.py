@@ -19,7 +19,6 @@ at j = 0, where both algorithms fly the same U_0 = Y_d).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -27,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from learnfly.parallel import run_map
+from studies.output import write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "missions" / "eight_antx_silc.yaml"
@@ -149,10 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     summary["estimators"] = gains
     summary["controller"] = a.controller
     print(table(summary, gains, a.controller))
-    if a.json is not None:
-        a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(summary, indent=1))
-        print(f"wrote {a.json}")
+    write_json(a.json, summary)
     return 0
 
 

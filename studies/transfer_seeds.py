@@ -17,12 +17,13 @@ mean +- std over the seeds, beside the thesis.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+
+from studies.output import write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSIONS = [ROOT / "missions" / "transfer_antx_to_adam0.yaml",
@@ -93,10 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         runs = [fly(mission, s) for s in a.seeds]
         out[mission.stem] = {"seeds": a.seeds, "runs": runs}
         print(format_mission(mission.stem, runs), flush=True)
-    if a.json is not None:
-        a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(out, indent=1))
-        print(f"wrote {a.json}")
+    write_json(a.json, out)
     return 0
 
 

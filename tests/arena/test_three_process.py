@@ -14,18 +14,10 @@ from gcs.learning.metrics import e_pos
 from gcs.process import GcsNode, ZenohLink
 from learnfly import commands as cmds
 from learnfly.trajectory import EightShape
+from tests.sim_wait import until
 
 SPEED = 2.0
 
-
-def until(link, predicate, timeout: float) -> bool:
-    """Advance sim time until ``predicate()`` (bounded in sim seconds)."""
-    end = link.now() + timeout
-    while link.now() < end:
-        if predicate():
-            return True
-        link.advance(0.1)
-    return predicate()
 
 
 @pytest.mark.timeout(240)

@@ -22,6 +22,7 @@ from learnfly import commands as cmds
 from learnfly import keys
 from learnfly import messages as msg
 from learnfly.transport import open_session
+from tests.sim_wait import until
 
 SPEED = 2.0
 T_DROP, DROP = 45.0, 0.5  # s of sim time: the occlusion in the arena file
@@ -29,14 +30,6 @@ T_ILC = 0.05
 HOVER = [0.0, 0.0, -2.0]
 LOG = logging.getLogger("test")
 
-
-def until(link, predicate, timeout: float) -> bool:
-    end = link.now() + timeout
-    while link.now() < end:
-        if predicate():
-            return True
-        link.advance(0.1)
-    return predicate()
 
 
 def _arena_file(tmp_path):

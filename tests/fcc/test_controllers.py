@@ -11,15 +11,13 @@ from gcs.arena import Occlusion, load_arena
 from gcs.inprocess import InProcessArena
 from learnfly import commands as cmds
 from learnfly.px4 import NavState
+from tests.sim_wait import take_off_inprocess
 
 
 def _hover(arena=None) -> InProcessArena:
     a = InProcessArena("antx", arena or "flyart", seed=4)
     a.run(1.0)
-    a.command(cmds.Arm())
-    a.command(cmds.Takeoff(altitude=2.0))
-    a.run(0.1)
-    assert a.run_until(lambda s: s.sim.nav_state == NavState.AUTO_LOITER, 20.0)
+    take_off_inprocess(a)
     a.command(cmds.Goto(position=[0.0, 0.0, -2.0], yaw=0.0))
     a.run(4.0)
     return a

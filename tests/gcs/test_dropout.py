@@ -9,6 +9,7 @@ from gcs.arena import Occlusion, load_arena
 from gcs.inprocess import InProcessArena
 from learnfly import commands as cmds
 from learnfly.px4 import LandedState, NavState
+from tests.sim_wait import take_off_inprocess
 
 
 def _hovering(occlusion: Occlusion) -> InProcessArena:
@@ -16,10 +17,7 @@ def _hovering(occlusion: Occlusion) -> InProcessArena:
     arena = replace(arena, mocap=replace(arena.mocap, occlusions=(occlusion,)))
     a = InProcessArena("antx", arena, seed=5)
     a.run(1.0)
-    a.command(cmds.Arm())
-    a.command(cmds.Takeoff(altitude=2.0))
-    a.run(0.1)
-    assert a.run_until(lambda s: s.sim.nav_state == NavState.AUTO_LOITER, 20.0)
+    take_off_inprocess(a)
     a.command(cmds.Goto(position=[0.0, 0.0, -2.0], yaw=0.0))
     a.run(occlusion.start - a.sim.t - 0.1)
     return a

@@ -8,6 +8,7 @@ from gcs.learning.metrics import e_pos
 from learnfly import commands as cmds
 from learnfly.px4 import LandedState, NavState
 from learnfly.trajectory import EightShape
+from tests.sim_wait import take_off_inprocess
 
 
 @pytest.fixture
@@ -19,11 +20,7 @@ def arena():
 
 def test_flies_on_mocap_alone_hover_and_eight(arena):
     a = arena
-    a.command(cmds.Arm())
-    a.command(cmds.Takeoff(altitude=2.0))
-    a.run(0.1)
-    assert a.sim.nav_state == NavState.AUTO_TAKEOFF
-    assert a.run_until(lambda s: s.sim.nav_state == NavState.AUTO_LOITER, 20.0)
+    take_off_inprocess(a)
     est = a.sim.autopilot.estimator.status
     assert est.vision_fused and not est.gps_fused
     ref = EightShape()
@@ -59,11 +56,7 @@ def test_flies_on_mocap_alone_hover_and_eight(arena):
 
 def test_gcs_silence_holds_then_lands(arena):
     a = arena
-    a.command(cmds.Arm())
-    a.command(cmds.Takeoff(altitude=2.0))
-    a.run(0.1)
-    assert a.sim.nav_state == NavState.AUTO_TAKEOFF
-    assert a.run_until(lambda s: s.sim.nav_state == NavState.AUTO_LOITER, 20.0)
+    take_off_inprocess(a)
     a.command(cmds.Goto(position=[0.5, 0.0, -2.0]))
     a.run(2.0)
     a.gcs_alive = False  # the GCS says nothing from here on

@@ -9,6 +9,7 @@ import time
 os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 NAN = math.nan
 
@@ -116,6 +117,25 @@ class Streamer:
     def stop(self):
         self._stop.set()
         self._thread.join(2.0)
+
+
+def stamped(cls, *args):
+    """A pymavlink message object with a header from system 245, component 190 (a GCS), as
+    the endpoint's handlers receive it."""
+    m = cls(*args)
+    m._header = mavlink2.MAVLink_header(m.id, 0, 0, 0, 0, 245, 190)
+    return m
+
+
+def wait_for(pred, timeout: float, period: float = 0.02) -> bool:
+    """Poll ``pred`` until it holds or ``timeout`` wall seconds pass (for a client waiting on
+    a remote state; what the test then judges is a sim-time quantity)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(period)
+    return pred()
 
 
 def take_off(c: Client, altitude: float = 2.0, timeout: float = 30.0):

@@ -23,6 +23,7 @@ from fcu_sim.mavlink.streams import StreamSchedule
 from learnfly import keys
 from learnfly.payloads import TRUTH, PayloadError, decode, encode_truth
 from learnfly.transport import TransportError, session_config
+from tests.fcu_sim.mavlink.mav import stamped as _msg
 
 
 def _pack(msg, key=None, ts=1000, link_id=0):
@@ -147,11 +148,6 @@ def test_message_interval_semantics():
 
 
 # ---- the endpoint on the in-process simulation ----------------------------------------
-def _msg(cls, *args):
-    m = cls(*args)
-    m._header = mav.MAVLink_header(m.id, 0, 0, 0, 0, 245, 190)
-    return m
-
 
 def test_endpoint_answers_ping_timesync_params_missions_and_requests():
     sim = Simulation.create("antx", seed=1, setpoint_delay=0.0)

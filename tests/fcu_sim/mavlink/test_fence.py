@@ -18,16 +18,12 @@ from fcu_sim.geofence import Geofence
 from fcu_sim.harness import Simulation
 from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
 from learnfly.px4 import NavState
+from tests.fcu_sim.mavlink.mav import stamped as _msg
 
 NAN = math.nan
 GOAL = 0.3  # m: worst true excursion past the fence
 FENCE = Geofence.arena()
 
-
-def _msg(cls, *args):
-    m = cls(*args)
-    m._header = mav.MAVLink_header(m.id, 0, 0, 0, 0, 245, 190)
-    return m
 
 
 def excursion(p) -> float:

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -38,19 +39,31 @@ def wait_line(q, pattern: str, timeout: float, seen: list) -> str | None:
     return None
 
 
+@contextmanager
+def mavproxy(gcs_port: int, cwd: Path):
+    """A real MAVProxy on fcu-sim's GCS link: ``(proc, lines queue, seen lines)``; stopped
+    on leaving."""
+    exe = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent)) or "mavproxy.py"
+    proc = subprocess.Popen(
+        [exe, f"--master=udpin:127.0.0.1:{gcs_port}", "--nowait", f"--state-basedir={cwd}"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        cwd=cwd, env={**os.environ, "MAVLINK20": "1"})
+    q: queue.Queue = queue.Queue()
+    threading.Thread(target=_reader, args=(proc.stdout, q), daemon=True).start()
+    try:
+        yield proc, q, []
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
 @pytest.mark.timeout(90)
 def test_mavproxy_shows_mode_and_parameters(fcu_sim, tmp_path):
     sim = fcu_sim(INSTANCE, "--no-zenoh")
-    exe = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent)) or "mavproxy.py"
-    proc = subprocess.Popen(
-        [exe, f"--master=udpin:127.0.0.1:{sim.ports.gcs}", "--nowait",
-         f"--state-basedir={tmp_path}"],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-        cwd=tmp_path, env={**os.environ, "MAVLINK20": "1"})
-    q: queue.Queue = queue.Queue()
-    threading.Thread(target=_reader, args=(proc.stdout, q), daemon=True).start()
-    seen: list[str] = []
-    try:
+    with mavproxy(sim.ports.gcs, tmp_path) as (proc, q, seen):
         assert wait_line(q, f"Detected vehicle {INSTANCE + 1}:1", 30, seen), "".join(seen)
         assert wait_line(q, "Mode LOITER", 10, seen), "".join(seen)  # PX4 Hold
         line = wait_line(q, "Received", 40, seen)
@@ -75,9 +88,3 @@ def test_mavproxy_shows_mode_and_parameters(fcu_sim, tmp_path):
             raise AssertionError("".join(seen))
         assert not any("fence breach" in s for s in seen)
         print("".join(seen))
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()

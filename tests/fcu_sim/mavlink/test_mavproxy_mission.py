@@ -5,26 +5,17 @@ MISSION_ITEM_REACHED the vehicle sends on every link."""
 
 from __future__ import annotations
 
-import os
-import queue
-import shutil
-import signal
-import subprocess
-import sys
-import threading
 import time
-from pathlib import Path
 
 import pytest
 
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from tests.fcu_sim.mavlink.mav import Client
-from tests.fcu_sim.mavlink.test_mavproxy import _reader, wait_line
+from tests.fcu_sim.mavlink.test_mavproxy import mavproxy, wait_line
 
 pytest.importorskip("MAVProxy")
 
 INSTANCE = 68
-GCS_PORT = 14700 + INSTANCE
 WAYPOINTS = [(0.0, 0.0, 1.5), (2.0, 1.0, 1.5), (2.0, -1.0, 2.0), (-1.0, 0.0, 1.5)]  # N E h
 
 
@@ -40,22 +31,16 @@ def _wpl(points, command=16, frame=3) -> str:
 
 @pytest.mark.timeout(150)
 def test_mavproxy_wp_load_mode_mission_flies_it_and_fence_load(fcu_sim, tmp_path):
-    fcu_sim(INSTANCE, "--no-zenoh", "--speed", "2", "--gcs-port", str(GCS_PORT))
+    sim = fcu_sim(INSTANCE, "--no-zenoh", "--speed", "2")
     (tmp_path / "mission.txt").write_text(_wpl(WAYPOINTS))
     fence = [(-5.0, -2.5, 0.0), (5.0, -2.5, 0.0), (5.0, 2.5, 0.0), (-5.0, 2.5, 0.0)]
     (tmp_path / "fence.txt").write_text(_wpl(fence, command=5001, frame=0).replace(
         "\t0\t0.3\t0\t0\t", "\t4\t0\t0\t0\t"))  # param1: the polygon's vertex count
-    exe = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent)) or "mavproxy.py"
-    proc = subprocess.Popen(
-        [exe, f"--master=udpin:127.0.0.1:{GCS_PORT}", "--nowait",
-         f"--state-basedir={tmp_path}"],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-        cwd=tmp_path, env={**os.environ, "MAVLINK20": "1"})
-    q: queue.Queue = queue.Queue()
-    threading.Thread(target=_reader, args=(proc.stdout, q), daemon=True).start()
-    seen: list[str] = []
-    api = Client(INSTANCE)
+    with mavproxy(sim.ports.gcs, tmp_path) as (proc, q, seen):
+        _fly_mission(proc, q, seen, Client(INSTANCE, port=sim.ports.api))
 
+
+def _fly_mission(proc, q, seen: list, api: Client) -> None:
     def say(cmd: str) -> None:
         proc.stdin.write(cmd + "\n")
         proc.stdin.flush()
@@ -88,8 +73,3 @@ def test_mavproxy_wp_load_mode_mission_flies_it_and_fence_load(fcu_sim, tmp_path
         print("".join(seen))
     finally:
         api.close()
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()

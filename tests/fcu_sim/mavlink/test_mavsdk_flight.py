@@ -20,18 +20,12 @@ from mavsdk.plugins.offboard import Offboard, PositionNedYaw
 from mavsdk.plugins.param import Param
 from mavsdk.plugins.telemetry import FlightMode, Telemetry
 
+from tests.fcu_sim.mavlink.mav import wait_for
+
 INSTANCE = 11
 SPEED = 3.0
 ALT = 1.5  # MIS_TAKEOFF_ALT set through MAVSDK (antx.yaml has 2.0)
 
-
-def wait_for(pred, timeout: float, period: float = 0.02) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(period)
-    return pred()
 
 
 def position(tel: Telemetry) -> tuple[float, float, float]:

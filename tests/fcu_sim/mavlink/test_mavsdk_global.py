@@ -4,32 +4,22 @@ global origin is readable, and the heartbeat interval cannot be turned off."""
 
 from __future__ import annotations
 
-import time
-
 import pytest
 from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.telemetry import Telemetry
 
-from tests.fcu_sim.mavlink.mav import Client
+from tests.fcu_sim.mavlink.mav import Client, wait_for
 
 INSTANCE = 62
 
 
-def wait_for(pred, timeout: float, period: float = 0.05) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(period)
-    return pred()
-
 
 @pytest.mark.timeout(90)
 def test_mavsdk_examples_health_gate_opens_and_origin_is_the_arena(fcu_sim):
-    fcu_sim(INSTANCE, "--speed", "2", "--no-zenoh", "--no-gcs-link")
+    sim = fcu_sim(INSTANCE, "--speed", "2", "--no-zenoh", "--no-gcs-link")
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
-        mavsdk.add_any_connection(f"udpin://127.0.0.1:{14540 + INSTANCE}")
+        mavsdk.add_any_connection(f"udpin://127.0.0.1:{sim.ports.api}")
         system = mavsdk.first_autopilot(20.0)
         assert system is not None, "MAVSDK found no autopilot"
         tel = Telemetry(system)
@@ -48,8 +38,8 @@ def test_mavsdk_examples_health_gate_opens_and_origin_is_the_arena(fcu_sim):
 
 @pytest.mark.timeout(60)
 def test_heartbeat_keeps_coming_after_a_request_to_stop_it(fcu_sim):
-    fcu_sim(INSTANCE + 1, "--speed", "2", "--no-zenoh", "--no-gcs-link")
-    c = Client(INSTANCE + 1)
+    sim = fcu_sim(INSTANCE + 1, "--speed", "2", "--no-zenoh", "--no-gcs-link")
+    c = Client(INSTANCE + 1, port=sim.ports.api)
     try:
         ack = c.command(511, 0, -1)  # SET_MESSAGE_INTERVAL HEARTBEAT off
         assert ack is not None and ack.result == 4  # MAV_RESULT_FAILED, as PX4

@@ -16,20 +16,13 @@ from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
 from mavsdk.plugins.telemetry import Telemetry
 
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
+from tests.fcu_sim.mavlink.mav import wait_for
 
 INSTANCE = 64
 SPEED = 2.0
 RADIUS = 0.3  # m: acceptance radius of every waypoint
 WAYPOINTS = [(2.0, 1.0, 1.5), (2.0, -1.5, 2.0), (-2.0, -1.5, 1.5), (-2.0, 1.0, 1.0)]  # N E h
 
-
-def wait_for(pred, timeout: float, period: float = 0.02) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(period)
-    return pred()
 
 
 def _item(n: float, e: float, h: float) -> MissionItem:
@@ -40,10 +33,11 @@ def _item(n: float, e: float, h: float) -> MissionItem:
 
 @pytest.mark.timeout(180)
 def test_px4_mavsdk_example_mission_flies_each_waypoint_within_its_radius(fcu_sim):
-    fcu_sim(INSTANCE, "--speed", str(SPEED), "--seed", "5", "--no-zenoh", "--no-gcs-link")
+    sim = fcu_sim(INSTANCE, "--speed", str(SPEED), "--seed", "5", "--no-zenoh",
+                  "--no-gcs-link")
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
-        mavsdk.add_any_connection(f"udpin://127.0.0.1:{14540 + INSTANCE}")
+        mavsdk.add_any_connection(f"udpin://127.0.0.1:{sim.ports.api}")
         system = mavsdk.first_autopilot(20.0)
         assert system is not None, "MAVSDK found no autopilot"
         tel, action, mission = Telemetry(system), Action(system), Mission(system)

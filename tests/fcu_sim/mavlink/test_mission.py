@@ -13,15 +13,11 @@ from pymavlink.dialects.v20 import common as mav
 from fcu_sim.harness import Simulation
 from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
 from learnfly.px4 import NavState
+from tests.fcu_sim.mavlink.mav import stamped as _msg
 
 NAN = math.nan
 REL = mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
 
-
-def _msg(cls, *args):
-    m = cls(*args)
-    m._header = mav.MAVLink_header(m.id, 0, 0, 0, 0, 245, 190)
-    return m
 
 
 def _item(ep, seq, command, ned=(NAN, NAN), rel_alt=NAN, p1=0.0, p2=0.0, p4=NAN,

@@ -14,15 +14,11 @@ from fcu_sim.harness import Simulation
 from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
 from fcu_sim.mavlink.extra_messages import PROTOCOL_VERSION_ID, register
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
+from tests.fcu_sim.mavlink.mav import stamped as _msg
 
 NAN = math.nan
 GPS = mav.MAV_SYS_STATUS_SENSOR_GPS
 
-
-def _msg(cls, *args):
-    m = cls(*args)
-    m._header = mav.MAVLink_header(m.id, 0, 0, 0, 0, 245, 190)
-    return m
 
 
 def _cmd(ep, command, *p, t=0.0):

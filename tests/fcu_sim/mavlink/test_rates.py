@@ -11,14 +11,13 @@ from fcu_sim.mavlink.streams import DEFAULT_RATES
 from tests.fcu_sim.mavlink.mav import Client
 
 INSTANCE = 70
-GCS_PORT = 14700 + INSTANCE
 SPAN_MS = 10_000
 
 
 @pytest.mark.timeout(60)
 def test_gcs_link_rates_are_px4_sitl_s(fcu_sim):
-    fcu_sim(INSTANCE, "--no-zenoh", "--speed", "2", "--gcs-port", str(GCS_PORT))
-    c = Client(INSTANCE, port=GCS_PORT)
+    sim = fcu_sim(INSTANCE, "--no-zenoh", "--speed", "2")
+    c = Client(INSTANCE, port=sim.ports.gcs)
     try:
         start = c.recv("SYSTEM_TIME", 5.0)
         counts: Counter[str] = Counter()
