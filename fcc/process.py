@@ -66,14 +66,14 @@ class FccProcess:
 
     # ---- Zenoh callbacks (other threads: only enqueue) --------------------------------
     def _on_mocap(self, sample) -> None:
-        m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.horizon)
+        m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.window_refs)
         if m is None:
             return
         self.clock.observe(m["capture_time"])
         self.inbox.put(("mocap", m))
 
     def _on_command(self, sample) -> None:
-        got = cmds.receive(sample, log, now=self.clock.horizon)  # counted in status "dropped"
+        got = cmds.receive(sample, log, now=self.clock.window_refs)  # counted in status "dropped"
         if got is None:
             return
         self.inbox.put(("command", got))

@@ -106,7 +106,7 @@ class GcsNode:
 
     # ---- callbacks ------------------------------------------------------------------
     def _on_truth(self, sample) -> None:
-        m = msg.receive(sample, msg.decode_truth, "truth", log, now=self.clock.horizon)
+        m = msg.receive(sample, msg.decode_truth, "truth", log, now=self.clock.window_refs)
         if m is None:
             return
         t = m["t"]
@@ -119,7 +119,7 @@ class GcsNode:
                                    m["velocity"], m["rates"], flags=m["flags"])
 
     def _on_mocap(self, sample) -> None:
-        m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.horizon)
+        m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.window_refs)
         if m is None:
             return
         f = MocapPose(self.body, m["capture_time"], np.array(m["position"]),
@@ -133,7 +133,7 @@ class GcsNode:
                                    t_publish=t_now if math.isfinite(t_now) else None)
 
     def _on_status(self, sample) -> None:
-        m = msg.receive(sample, msg.decode_json, "status", log, now=self.clock.horizon)
+        m = msg.receive(sample, msg.decode_json, "status", log, now=self.clock.window_refs)
         if m is None:
             return
         with self._lock:
@@ -147,7 +147,7 @@ class GcsNode:
                 self.log.log_status(self.vehicle, m["t"], m)
 
     def _on_setpoint(self, sample) -> None:
-        m = msg.receive(sample, msg.decode_json, "set-point", log, now=self.clock.horizon)
+        m = msg.receive(sample, msg.decode_json, "set-point", log, now=self.clock.window_refs)
         if m is None:
             return
         try:
@@ -162,7 +162,7 @@ class GcsNode:
 
     def _on_telemetry(self, sample) -> None:
         """fcu-sim's telemetry digest (50 Hz JSON); absent publishers are fine."""
-        m = msg.receive(sample, msg.decode_json, "telemetry", log, now=self.clock.horizon)
+        m = msg.receive(sample, msg.decode_json, "telemetry", log, now=self.clock.window_refs)
         if m is None or not isinstance(m.get("t"), int | float):
             return
         self.telemetry_count += 1

@@ -190,6 +190,11 @@ class MissionRunner:
         t_out = model.output_times(t_s)
         link.advance(t_out[-1] - link.now() + 0.1)
         t, p = link.frames_since(t_s - 0.1)
+        waited = 0.0  # the last frames may still be on their way (camera latency, transport)
+        while (t.size < 2 or t[-1] < t_out[-1]) and waited < self.FRAME_WAIT:
+            link.advance(0.05)
+            waited += 0.05
+            t, p = link.frames_since(t_s - 0.1)
         if t.size < 2 or t[-1] < t_out[-1]:
             last = f"{t[-1]:.2f} s" if t.size else "none"
             raise MissionAbortedError(f"trial {j}: mocap frames missing (last at {last})")
@@ -216,6 +221,7 @@ class MissionRunner:
         return dataclasses.replace(health, reasons=(*health.reasons, why))
 
     MAX_REPEATS = 2  # an invalid trial is flown again at most this many times
+    FRAME_WAIT = 1.0  # s of sim time to wait for the trial's last mocap frames
 
     def _fly_valid(self, j: int, U: np.ndarray, model: LiftedModel, label: str,
                    tags: dict) -> Trial:

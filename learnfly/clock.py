@@ -37,16 +37,14 @@ class SimClock:
             self._last = max(self._last, self._stamp + dt * self.speed)
             return self._last
 
-    def horizon(self) -> float:
-        """The latest sim time the clock's owner can have reached: the newest stamp plus
-        ``speed`` x the wall time since it, not capped (-inf before the first stamp). A
-        receiver checks a new stamp against it, so a frame "from the future" is one that no
-        simulation running at ``speed`` could have produced yet, whatever the receiver's
-        own stalls."""
+    def window_refs(self) -> tuple[float, float]:
+        """``(newest stamp, horizon)``: what a receiver judges a new stamp against (not
+        older than the newest by much, not beyond the horizon), for
+        :func:`learnfly.messages.receive`."""
         with self._lock:
             if self._stamp == -math.inf:
-                return -math.inf
-            return self._stamp + (time.monotonic() - self._wall) * self.speed
+                return -math.inf, -math.inf
+            return self._stamp, self._stamp + (time.monotonic() - self._wall) * self.speed
 
     def silent_for(self) -> float:
         """Wall seconds since the newest stamp arrived (0 before the first one)."""

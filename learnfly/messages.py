@@ -138,7 +138,8 @@ def stamp_of(m: dict[str, Any]) -> float | None:
 
 
 def receive(sample, decoder: Callable[[bytes], dict[str, Any]], what: str,
-            log: logging.Logger, *, now: Callable[[], float] | float | None = None,
+            log: logging.Logger, *,
+            now: Callable[[], float | tuple[float, float]] | float | None = None,
             window: tuple[float, float] = WINDOW,
             drops: Drops | None = None) -> dict[str, Any] | None:
     """Decode a Zenoh sample's payload, or drop it (None): never raises.
@@ -148,7 +149,10 @@ def receive(sample, decoder: Callable[[bytes], dict[str, Any]], what: str,
     key and reason per second. Given ``now`` (the receiver's sim time, or a function giving
     it), a message stamped before ``now - window[0]`` or after ``now + window[1]`` is
     dropped (reasons ``past`` / ``future``), so that no input can move the receiver's clock;
-    while ``now`` is not finite (no clock yet) stamps are not compared.
+    while ``now`` is not finite (no clock yet) stamps are not compared. ``now`` may also give
+    a pair ``(newest, horizon)`` (:meth:`learnfly.clock.SimClock.window_refs`): the past is
+    then judged against the newest accepted stamp and the future against the horizon, so
+    neither a stall of the receiver nor one of the sender makes honest stamps look wrong.
     """
     drops = DROPS if drops is None else drops
     key = what
@@ -161,14 +165,14 @@ def receive(sample, decoder: Callable[[bytes], dict[str, Any]], what: str,
                                reason="size")
         m = decoder(raw)
         t_now = now() if callable(now) else now
-        if t_now is not None and math.isfinite(t_now):
-            t = stamp_of(m)
-            if t is not None and t > t_now + window[1]:
-                raise PayloadError(f"{what}: stamp {t:.3f} s is {t - t_now:.3f} s after the "
-                                   f"receiver's clock {t_now:.3f} s", reason="future")
-            if t is not None and t < t_now - window[0]:
-                raise PayloadError(f"{what}: stamp {t:.3f} s is {t_now - t:.3f} s before the "
-                                   f"receiver's clock {t_now:.3f} s", reason="past")
+        lo, hi = t_now if isinstance(t_now, tuple) else (t_now, t_now)
+        t = stamp_of(m)
+        if t is not None and hi is not None and math.isfinite(hi) and t > hi + window[1]:
+            raise PayloadError(f"{what}: stamp {t:.3f} s is {t - hi:.3f} s after the "
+                               f"receiver's clock {hi:.3f} s", reason="future")
+        if t is not None and lo is not None and math.isfinite(lo) and t < lo - window[0]:
+            raise PayloadError(f"{what}: stamp {t:.3f} s is {lo - t:.3f} s before the "
+                               f"receiver's clock {lo:.3f} s", reason="past")
         return m
     except PayloadError as exc:
         drops.drop(key, exc.reason, str(exc), log)

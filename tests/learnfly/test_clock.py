@@ -19,3 +19,35 @@ def test_clock_follows_stamps_and_stops_with_them():
     assert c.now() >= t1
     c.observe(3.0)
     assert c.now() >= 3.0
+
+
+def test_window_refs_judge_the_past_by_the_newest_stamp_and_the_future_by_the_horizon(
+        monkeypatch):
+    """After a stall (no stamp for 6 s of wall time at speed 2) an honest late frame is
+    accepted; a replayed old one and one beyond what the simulation can have reached are not."""
+    import types
+
+    from learnfly import clock as clock_mod
+    from learnfly.intake import Drops
+    from learnfly.messages import decode_json, encode_json, receive
+
+    wall = [100.0]
+    monkeypatch.setattr(clock_mod.time, "monotonic", lambda: wall[0])
+    c = clock_mod.SimClock(speed=2.0)
+    c.observe(10.0)
+    wall[0] += 6.0
+    assert c.window_refs() == (10.0, 22.0)
+
+    def sample(t):
+        return types.SimpleNamespace(key_expr="k", payload=types.SimpleNamespace(
+            to_bytes=lambda: encode_json(t, {})))
+
+    drops = Drops()
+    log = __import__("logging").getLogger("test")
+    assert receive(sample(12.0), decode_json, "x", log, now=c.window_refs, drops=drops)
+    assert receive(sample(4.0), decode_json, "x", log, now=c.window_refs, drops=drops) is None
+    assert receive(sample(23.5), decode_json, "x", log, now=c.window_refs, drops=drops) is None
+    assert drops.snapshot() == {"k": {"past": 1, "future": 1}}
+    # the capped clock (now(): at most 50 ms of extrapolation) would have called the honest
+    # frame "from the future": 12.0 > 10.1 + 1 s
+    assert c.now() < 11.0
