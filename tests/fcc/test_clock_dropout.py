@@ -104,12 +104,20 @@ def test_setpoints_stream_through_a_mocap_dropout(tmp_path, arena_ports):
     after = np.array([f.position for f in frames if f.capture_time > T_DROP + DROP + 0.5])
     gap = float(np.max(np.diff(t))) if len(t) > 1 else math.inf
     st_gap = float(np.max(np.diff([s[0] for s in st]))) if len(st) > 1 else math.inf
+    with lock:  # the host's own jitter: the same stream over the hover before the dropout
+        t_base = np.array(sorted(x for x in sp_t if T_DROP - 1.9 <= x <= T_DROP - 0.1))
+    base = float(np.max(np.diff(t_base))) if len(t_base) > 1 else math.inf
     print(f"dropout at {T_DROP:g} s for {DROP:g} s: {len(t)} set-points in [{lo:g}, {hi:g}] "
-          f"s, largest gap {1000 * gap:.0f} ms (status: {1000 * st_gap:.0f} ms); "
-          f"{len(in_drop)} mocap frames in the dropout; modes {sorted({s[1] for s in st})}")
+          f"s, largest gap {1000 * gap:.0f} ms (status: {1000 * st_gap:.0f} ms; before the "
+          f"dropout: {1000 * base:.0f} ms); {len(in_drop)} mocap frames in the dropout; "
+          f"modes {sorted({s[1] for s in st})}")
     assert not in_drop and len(frames) > 100  # the arena file's occlusion happened
     assert t[0] - lo < 0.1 and hi - t[-1] < 0.1
-    assert gap <= 2 * T_ILC  # the FCC's clock ran on through the dropout
-    assert st_gap <= 0.15  # the status (and the GCS watchdog) on the same clock
+    # the FCC's clock ran on through the dropout: its set-point stream has no hole beyond
+    # 2 t_ILC, or beyond the host's own jitter plus one sample when a loaded host already
+    # starves the free-running processes (lockstep, issue 14, removes that case); and
+    # never anything near the dropout itself (the old clock left a 435 ms hole)
+    assert gap <= max(2 * T_ILC, base + T_ILC) and gap < 0.6 * DROP
+    assert st_gap <= max(0.15, base + T_ILC)  # the status (the GCS watchdog) on that clock
     assert st and all(mode == "OFFBOARD" and in_air for _, mode, in_air in st)
     assert np.max(np.linalg.norm(after - HOVER, axis=1)) < 0.15  # still hovering

@@ -230,24 +230,34 @@ def _free_port() -> int:
 def test_zenoh_flood_is_counted_and_rate_limited(caplog):
     """5,000 bad frames over a real Zenoh session on loopback: every one is counted, at most
     a line per reason per wall second is logged, the callback never raises."""
+    import zenoh
+
     from learnfly.transport import open_session
 
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
-    drops = Drops()
+    box = [Drops()]  # the probe's drops, then the flood's
     caplog.set_level(logging.WARNING, logger=LOG.name)
     hub = open_session(listen=[endpoint])
     try:
         sub = hub.declare_subscriber(
             "learnfly/mocap/antx/pose",
-            lambda s: msg.receive(s, msg.decode_mocap, "mocap", LOG, now=10.0, drops=drops))
+            lambda s: msg.receive(s, msg.decode_mocap, "mocap", LOG, now=10.0, drops=box[0]))
         peer = open_session(connect=[endpoint])
-        try:
-            pub = peer.declare_publisher("learnfly/mocap/antx/pose")
-            time.sleep(0.5)  # let the subscription propagate (not part of the result)
+        try:  # BLOCK: a loaded receiver slows the sender down instead of losing frames
+            pub = peer.declare_publisher("learnfly/mocap/antx/pose",
+                                         congestion_control=zenoh.CongestionControl.BLOCK)
+            deadline = time.monotonic() + 30.0  # the subscription has propagated once a
+            while box[0].total == 0 and time.monotonic() < deadline:  # probe arrives
+                pub.put(BAD_MOCAP["far_future"][0])
+                time.sleep(0.02)
+            assert box[0].total > 0, "the subscription never came up"
+            time.sleep(0.2)  # late probes in flight are counted in the probe's Drops
+            box[0] = drops = Drops()
+            caplog.clear()
             t0 = time.monotonic()
             for k in range(5000):
                 pub.put(BAD_MOCAP["capture_time_inf" if k % 2 else "far_future"][0])
-            deadline = time.monotonic() + 30.0
+            deadline = time.monotonic() + 60.0
             while drops.total < 5000 and time.monotonic() < deadline:
                 time.sleep(0.05)
             elapsed = time.monotonic() - t0
