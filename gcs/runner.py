@@ -230,6 +230,7 @@ class MissionRunner:
         lp = self.m.learning
         for attempt in range(1 + self.MAX_REPEATS):
             if attempt:
+                self.recover()
                 self.between_trials()
                 if self.m.controller != "px4":
                     self.select_controller(self.m.controller)  # after a fallback
@@ -251,31 +252,20 @@ class MissionRunner:
                                 f"({'; '.join(trial.health.reasons)}): the host cannot keep "
                                 "the arena's streams (lower --speed)")
 
-    IDENT_SECONDS = 40.0  # length of the identification excitation
-    IDENT_OMEGAS = (0.3, 0.6, 1.0, 1.5, 2.2, 3.1, 4.5, 6.3)  # rad/s, the eight's band
-    IDENT_AMPLITUDE = 0.12  # m per line and axis
-
     def identify(self, n_samples: int):
         """Identification flight (§9.4.3): a multisine set-point table about the start on
-        both axes, then a second-order model with delay fitted to the North axis
-        (``gcs.learning.sysid``), used for both axes (G_x = G_y). Returns the lifted model
-        and the identified model."""
+        both axes (:func:`gcs.learning.excitation.multisine_table`), then a second-order
+        model with delay fitted to the North axis (``gcs.learning.sysid``), used for both
+        axes (G_x = G_y). Returns the lifted model and the identified model."""
+        from gcs.learning import excitation
         from gcs.learning.sysid import identify
 
         link, t_ilc = self.link, self.m.learning.t_ilc
         start = self.m.trajectory.start
         self.settle_at(start)
-        n = int(self.IDENT_SECONDS / t_ilc)
-        tk = np.arange(n) * t_ilc
-        rng = np.random.default_rng(self.m.seed + 99)
-        ex = np.zeros((n, 2))
-        for a in range(2):
-            for w in self.IDENT_OMEGAS:
-                ex[:, a] += self.IDENT_AMPLITUDE * np.sin(w * tk + rng.uniform(0, 2 * np.pi))
-        ramp = np.clip(tk / 2.0, 0.0, 1.0) * np.clip((tk[-1] - tk) / 2.0, 0.0, 1.0)
-        U = start[:2] + ex * ramp[:, None]
-        self.say(f"[{link.now():7.2f} s] identification flight: {self.IDENT_SECONDS:g} s of "
-                 f"multisine set-points on {len(self.IDENT_OMEGAS)} lines, 0.3-6.3 rad/s")
+        tk, U = excitation.multisine_table(start, t_ilc, self.m.seed + 99)
+        self.say(f"[{link.now():7.2f} s] identification flight: {excitation.SECONDS:g} s of "
+                 f"multisine set-points on {len(excitation.OMEGAS)} lines, 0.3-6.3 rad/s")
         t_s = link.now() + self.LEAD
         link.command(cmds.Table(t_ilc=t_ilc, U=U, start=t_s,
                                 hold_down=-self.m.trajectory.altitude, iteration=-1))
@@ -300,6 +290,21 @@ class MissionRunner:
         self._wait(lambda: self.link.landed(), 30.0, "landing")
         self._wait(lambda: not self.link.armed(), 10.0, "auto-disarm")
         self.say(f"[{self.link.now():7.2f} s] landed and disarmed")
+
+    def recover(self) -> None:
+        """After an invalid trial the FCU may have failed safe (offboard lost: hold, then
+        land). Bring the vehicle back to a hover (land, disarm, take off again if it is in a
+        landing mode or on the ground) so that the trial can be flown again."""
+        link = self.link
+        if link.flying() and link.mode() in (NavState.OFFBOARD.name, NavState.AUTO_LOITER.name):
+            return
+        self.say(f"[{link.now():7.2f} s] the FCU failed safe ({link.mode()}): landing, then "
+                 "taking off again")
+        if link.flying():
+            link.command(cmds.Land())
+            self._wait(link.landed, 30.0, "landing")
+        self._wait(lambda: not link.armed(), 15.0, "auto-disarm")
+        self.take_off()
 
     def between_trials(self) -> None:
         """``between_iterations: land``: land, disarm, re-arm and take off again (the next
