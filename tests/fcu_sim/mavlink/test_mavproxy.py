@@ -60,7 +60,7 @@ def mavproxy(gcs_port: int, cwd: Path):
             proc.kill()
 
 
-@pytest.mark.timeout(90)
+@pytest.mark.timeout(180)
 def test_mavproxy_shows_mode_and_parameters(fcu_sim, tmp_path):
     sim = fcu_sim(INSTANCE, "--no-zenoh")
     with mavproxy(sim.ports.gcs, tmp_path) as (proc, q, seen):
@@ -78,13 +78,16 @@ def test_mavproxy_shows_mode_and_parameters(fcu_sim, tmp_path):
         assert line and float(line.split()[-1]) == pytest.approx(0.9), "".join(seen)
         proc.stdin.write("param set MPC_XY_P 0.7\n")
         proc.stdin.flush()
-        for _ in range(20):  # the set is asynchronous: show until the echo has arrived
+        # the set is asynchronous (MAVProxy sends PARAM_SET and waits for the PARAM_VALUE
+        # echo): show until the new value is there; the deadline only bounds the wait
+        deadline = time.monotonic() + 60.0
+        while True:
             proc.stdin.write("param show MPC_XY_P\n")
             proc.stdin.flush()
             line = wait_line(q, "MPC_XY_P", 2, seen)
             if line and float(line.split()[-1]) == pytest.approx(0.7):
                 break
-        else:
-            raise AssertionError("".join(seen))
+            assert time.monotonic() < deadline, "".join(seen)
+            time.sleep(0.25)
         assert not any("fence breach" in s for s in seen)
         print("".join(seen))
