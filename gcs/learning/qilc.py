@@ -32,7 +32,7 @@ import scipy.linalg as sla
 
 from .banded import rational_realisation
 from .ipm import interior_point
-from .qp_banded import BandedQP, QPResult
+from .qp_banded import BandedQP, QPResult, active_set_update
 
 __all__ = ["QILCWeights", "AccelBounds", "QILCUpdater", "second_difference", "QPResult"]
 
@@ -231,18 +231,12 @@ class QILCUpdater:
                 SAA = S[np.ix_(A, A)]
                 lam[A] = sla.solve(SAA, g0[A] - b[A], assume_a="pos")
             g = g0 - S[:, A] @ lam[A]
-            # active rows stay while their multiplier has the right sign, inactive rows enter
-            # when violated; both with tolerances so that degenerate rows (at the bound with
-            # lam ~ 0) do not flip-flop
-            eps = 1e-9 * max(1.0, float(np.max(np.abs(lam))))
-            new_up = np.where(up, lam >= -eps, ~dn & (g > self.hi + self.tol))
-            new_dn = np.where(dn, lam <= eps, ~up & (g < self.lo - self.tol))
-            changes.append(int(np.sum(new_up != up) + np.sum(new_dn != dn)))
-            if changes[-1] == 0:
+            up, dn, state = active_set_update(up, dn, lam, g, self.lo, self.hi, self.tol,
+                                              changes)
+            if state == "done":
                 break
-            if len(changes) >= 3 and changes[-1] >= changes[-3]:
-                return None  # not contracting (PDAS may cycle off M-matrix problems)
-            up, dn = new_up, new_dn
+            if state == "cycling":
+                return None
         else:
             return None
         A = up | dn

@@ -20,6 +20,27 @@ from .ipm import interior_point
 __all__ = ["QPResult", "BandedQP"]
 
 
+
+def active_set_update(up: np.ndarray, dn: np.ndarray, lam: np.ndarray, g: np.ndarray,
+                      lo, hi, tol: float, changes: list[int]):
+    """One primal-dual active-set update of the bound rows (dense and banded solvers).
+
+    Active rows stay while their multiplier ``lam`` has the right sign, inactive rows enter
+    when ``g`` violates a bound; both with tolerances so that degenerate rows (at the bound
+    with lam ~ 0) do not flip-flop. Appends the number of changed rows to ``changes`` and
+    returns ``(up, dn, state)``: ``"done"`` (no change), ``"cycling"`` (not contracting:
+    PDAS may cycle off M-matrix problems) or ``"go"`` with the new sets.
+    """
+    eps = 1e-9 * max(1.0, float(np.max(np.abs(lam)))) if lam.size else 1e-9
+    new_up = np.where(up, lam >= -eps, ~dn & (g > hi + tol))
+    new_dn = np.where(dn, lam <= eps, ~up & (g < lo - tol))
+    changes.append(int(np.sum(new_up != up) + np.sum(new_dn != dn)))
+    if changes[-1] == 0:
+        return up, dn, "done"
+    if len(changes) >= 3 and changes[-1] >= changes[-3]:
+        return up, dn, "cycling"
+    return new_up, new_dn, "go"
+
 @dataclass(frozen=True)
 class QPResult:
     """Solution of one axis: the input, whether a bound was active, and how it was solved."""
@@ -104,15 +125,12 @@ class BandedQP:
             except np.linalg.LinAlgError:
                 return None
             g = self.kkt.G(U)
-            eps = 1e-9 * max(1.0, float(np.max(np.abs(lam))))
-            new_up = np.where(up, lam >= -eps, ~dn & (g > self.hi + self.tol))
-            new_dn = np.where(dn, lam <= eps, ~up & (g < self.lo - self.tol))
-            changes.append(int(np.sum(new_up != up) + np.sum(new_dn != dn)))
-            if changes[-1] == 0:
+            up, dn, state = active_set_update(up, dn, lam, g, self.lo, self.hi, self.tol,
+                                              changes)
+            if state == "done":
                 break
-            if len(changes) >= 3 and changes[-1] >= changes[-3]:
+            if state == "cycling":
                 return None
-            up, dn = new_up, new_dn
         else:
             return None
         viol = self.violation(U)
