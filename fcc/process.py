@@ -80,6 +80,10 @@ class FccProcess:
 
     # ---- main -------------------------------------------------------------------------
     def run(self) -> int:
+        if self.args.lockstep:
+            from fcc.lockstep_shell import LockstepFcc
+
+            return LockstepFcc(self.core, self.args, self.stop).run()
         from mavsdk import ComponentType, Configuration, Mavsdk
         from mavsdk.plugins.telemetry import Telemetry
 
@@ -200,6 +204,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="arena file path (gcs/arenas/*.yaml): goto and table points outside "
                         "its flight volume, less a 0.2 m braking margin, are refused")
     p.add_argument("--speed", type=float, default=1.0, help="sim time / wall time of the run")
+    p.add_argument("--lockstep", action="store_true",
+                   help="lockstep with the arena (docs/contracts.md): plain MAVLink on the "
+                        "--fcu port instead of MAVSDK, one core step per fcu-sim tick")
     p.add_argument("--gcs-timeout", type=float, default=1.0,
                    help="s of sim time without GCS messages before holding")
     p.add_argument("--gcs-land-timeout", type=float, default=10.0,

@@ -76,6 +76,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--speed", type=_positive, default=1.0, help="sim time / wall time")
     g.add_argument("--seed", type=int, default=0, help="seed of every noise source")
     g.add_argument("--no-noise", action="store_true", help="noise-free sensors")
+    g.add_argument("--lockstep", action="store_true",
+                   help="lockstep with the arena (docs/contracts.md): sim time runs only as "
+                        "far as the GCS grants on Zenoh, as fast as the CPUs allow, and each "
+                        "4 ms tick waits for the FCC's done marker on the API link")
     g.add_argument("--duration", type=_positive, default=None,
                    help="exit after this many seconds of sim time (default: run until "
                         "SIGINT/SIGTERM)")

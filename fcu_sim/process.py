@@ -22,16 +22,18 @@ from dataclasses import dataclass, field
 from pymavlink.dialects.v20 import common as mav
 
 from fcu_sim import options
+from fcu_sim.lockstep import LockstepClock
 from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
 from fcu_sim.mavlink.link import LinkError, UdpLink
 from fcu_sim.mavlink.signing import SigningKeyError, load_key
 from fcu_sim.telemetry_digest import digest
 from fcu_sim.zenoh_out import ZenohOut
+from learnfly import lockstep as ls
 from learnfly.px4 import LandedState
 from learnfly.supervision import OrphanExit, ParentWatch
 
 log = logging.getLogger("fcu-sim")
-IO_PERIOD = 0.004  # s of sim time: link polling, telemetry, truth (250 Hz)
+IO_PERIOD = ls.IO_PERIOD  # s of sim time: link polling, telemetry, truth (250 Hz)
 MAX_CHUNK = 0.02  # s of sim time stepped between two looks at the wall clock
 SLIP_WALL = 0.25  # s: when the sim is this far behind real time, stop trying to catch up
 GRACE_WALL = 1.0  # s of wall after start in which falling behind is not reported
@@ -78,6 +80,7 @@ class FcuSimProcess:
         self.endpoint: Endpoint | None = None
         self.zenoh: ZenohOut | None = None
         self.sysid = options.sysid(args)
+        self.lockstep: LockstepClock | None = None
         self.name = options.vehicle_name(args)
 
     # ---- set-up -----------------------------------------------------------------------
@@ -118,17 +121,37 @@ class FcuSimProcess:
                 ["tcp/127.0.0.1:7447"] if not a.zenoh_listen else []
             self.zenoh = ZenohOut(self.name, a.zenoh_listen, connect, a.telemetry_hz > 0)
             self.zenoh.start()
-        # warm up before real time starts: the jitted physics and the loops' first calls
-        # compile, and pymavlink builds its packers, in the first ~0.1 s of sim time
-        self.sim.run(0.3)
-        warm = mav.MAVLink(None, self.sysid, 1)
-        for _, msg in self.endpoint.periodic(self.sim.t, time.time()):
-            msg.pack(warm)
-        for sched in self.endpoint.schedules.values():
-            sched.next_due = dict.fromkeys(sched.next_due, self.sim.t)
+        if a.lockstep:
+            self._start_lockstep()  # from t = 0, as the in-process arena
+        else:
+            # warm up before real time starts: the jitted physics and the loops' first
+            # calls compile, and pymavlink builds its packers, in the first ~0.1 s
+            self.sim.run(0.3)
+            warm = mav.MAVLink(None, self.sysid, 1)
+            for _, msg in self.endpoint.periodic(self.sim.t, time.time()):
+                msg.pack(warm)
+            for sched in self.endpoint.schedules.values():
+                sched.next_due = dict.fromkeys(sched.next_due, self.sim.t)
         self.sim.add_task(IO_PERIOD, self._io_tick, "mavlink")
         if self.zenoh is not None and a.telemetry_hz > 0:
             self.sim.add_task(1.0 / a.telemetry_hz, self._telemetry_tick, "telemetry")
+
+    def _start_lockstep(self) -> None:
+        if self.zenoh is None:
+            raise ValueError("--lockstep needs Zenoh (drop --no-zenoh)")
+        end = time.monotonic() + 30.0
+        while self.zenoh.session is None:
+            if time.monotonic() > end or self.stop:
+                raise ValueError("--lockstep: no Zenoh session within 30 s (is the hub, gcs "
+                                 "mocap, running?)")
+            time.sleep(0.05)
+
+        def handle(msg, name: str, t: float) -> None:
+            self._send(self.endpoint.handle(msg, name, t, time.time()))
+
+        self.lockstep = LockstepClock(self.zenoh.session, self.name, self.links["api"], handle,
+                                      stopping=lambda: self.stop)
+        log.info("lockstep: waiting for the GCS's grants on %s", ls.GRANT_KEY)
 
     # ---- the 250 Hz I/O task (runs inside the sim, at sim instants) ---------------------
     def _send(self, out) -> None:
@@ -157,6 +180,8 @@ class FcuSimProcess:
             log.info("%s", ep.events.pop(0))
         if self.zenoh is not None:
             self.zenoh.publish_truth(t, sim)
+        if self.lockstep is not None:
+            self.lockstep.exchange(t, round(t * 1e3))
 
     def _telemetry_tick(self, sim, t: float) -> None:
         if self.zenoh.telemetry_ready:
@@ -174,6 +199,9 @@ class FcuSimProcess:
         end = math.inf if a.duration is None else sim.t + a.duration
         parent = ParentWatch(a.parent_pid) if a.parent_pid is not None else None
         orphan, next_look = OrphanExit(), 0.0
+        if self.lockstep is not None:
+            self._run_lockstep(end, parent, orphan)
+            pacer.start(time.monotonic(), sim.t)  # released: free-running from here on
         while not self.stop and sim.t < end - 1e-9:
             now = time.monotonic()
             if parent is not None and now >= next_look:
@@ -219,6 +247,28 @@ class FcuSimProcess:
                      f" signing {link.signing_counters}" if link.checker else "")
         return 0
 
+    def _run_lockstep(self, end: float, parent, orphan: OrphanExit) -> None:
+        """Run to each granted horizon and say so; return when released or stopped."""
+        sim, clock = self.sim, self.lockstep
+        w0, t0 = time.monotonic(), sim.t
+        while not self.stop and sim.t < end - 1e-9:
+            if parent is not None and parent.gone() and \
+                    self._orphan_done(orphan, time.monotonic(), parent.pid):
+                self.stop = True
+                break
+            horizon = clock.horizon(sim.t)
+            if horizon is None:
+                clock.announce(sim.t)  # ready, or waiting: the GCS sees where we are
+                continue
+            if not math.isfinite(horizon):
+                break
+            sim.run(min(horizon, end) - sim.t)
+            clock.announce(sim.t)
+        wall = time.monotonic() - w0
+        log.info("lockstep: sim %.2f s in wall %.2f s (%.1fx real time), %d ticks, %.2f s "
+                 "waiting for the fcc", sim.t - t0, wall, (sim.t - t0) / max(wall, 1e-9),
+                 clock.ticks, clock.wait_wall)
+
     def _orphan_done(self, orphan: OrphanExit, wall: float, pid: int) -> bool:
         """The spawning gcs is gone: exit once the vehicle is disarmed on the ground (the
         FCC lands it, or the FCU's own failsafes do), at the latest after
@@ -238,6 +288,8 @@ class FcuSimProcess:
         self.stop = True
         for link in self.links.values():
             link.close()
+        if self.lockstep is not None:
+            self.lockstep.close()
         if self.zenoh is not None:
             self.zenoh.close()
 

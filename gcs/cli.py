@@ -34,7 +34,17 @@ def _link(args: argparse.Namespace, default: str = "attach"):
                        instance=getattr(args, "instance", 0),
                        zenoh_port=getattr(args, "zenoh_port", 7447),
                        api_port=getattr(args, "api_port", None),
-                       fcu_extra=tuple(getattr(args, "fcu_arg", ())))
+                       fcu_extra=tuple(getattr(args, "fcu_arg", ())),
+                       lockstep=kind != "inprocess" and _lockstep(args, kind))
+
+
+LOCKSTEP_BY_DEFAULT = ("spawn",)  # link kinds that run in lockstep unless --free-run
+
+
+def _lockstep(args: argparse.Namespace, kind: str) -> bool:
+    if getattr(args, "lockstep", False):
+        return True
+    return kind in LOCKSTEP_BY_DEFAULT and not getattr(args, "free_run", False)
 
 
 def _fly(args: argparse.Namespace) -> int:
@@ -99,7 +109,10 @@ def _link_arguments(p: argparse.ArgumentParser, inprocess_help: str) -> None:
     mode.add_argument("--spawn", action="store_true",
                       help="start gcs mocap, fcu-sim and fcc (per phase) and fly over Zenoh")
     mode.add_argument("--inprocess", action="store_true", help=inprocess_help)
-    p.add_argument("--speed", type=float, default=1.0, help="sim time / wall time")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="sim time / wall time when free-running (lockstep runs as fast as "
+                        "the CPUs allow)")
+    _clock_arguments(p)
     p.add_argument("--instance", type=int, default=0, help="fcu-sim instance (ports)")
     p.add_argument("--zenoh-port", type=int, default=7447,
                    help="the GCS listens on tcp/127.0.0.1:PORT; fcu-sim and fcc connect")
@@ -108,6 +121,16 @@ def _link_arguments(p: argparse.ArgumentParser, inprocess_help: str) -> None:
                         "the FCC listens; default 14540 + instance)")
     p.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                    help="extra fcu-sim argument with --spawn, e.g. --fcu-arg=--gcs-port=14551")
+
+
+def _clock_arguments(p: argparse.ArgumentParser) -> None:
+    clock = p.add_mutually_exclusive_group()
+    clock.add_argument("--lockstep", action="store_true",
+                       help="one sim clock for the arena's processes (the default with "
+                            "--spawn): results do not depend on the host's load")
+    clock.add_argument("--free-run", action="store_true",
+                       help="processes on their own wall clocks at --speed (by hand with "
+                            "QGroundControl or MAVProxy); trial health marks what load spoils")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,117 +1,102 @@
-"""The whole arena in one process: fcu_sim's simulation, the GCS mocap emulator and the
-FCC core wired together on sim time, without transports (docs/architecture.md, principle 1: one code
-path, two ways to run it).
+"""The whole arena in one process: fcu_sim's simulation and MAVLink endpoint, the GCS mocap
+emulator and the FCC core wired together on sim time (docs/architecture.md, principle 1: one
+code path, two ways to run it).
 
-The wiring mirrors the three processes: world truth -> mocap emulator -> FCC core ->
-(vision, set-points, commands) -> autopilot; GCS commands go straight to the FCC core.
-:class:`InProcessExecutor` takes the FCC's typed actions as the MAVSDK shell does: each
-set-point and pose becomes the MAVLink message MAVSDK would send for it
-(:mod:`fcc.mavlink_encoding`) and passes the same validation fcu-sim's MAVLink endpoint
-applies (:mod:`fcu_sim.mavlink.setpoints`); a refused one is counted with its reason and
-never flown. Position set-points then take the vehicle's ``setpoint_link.delay``, as through
-fcu-sim with ``--setpoint-delay vehicle``.
+Every hop goes through the encoding its transport uses, so that a lockstep run of the three
+processes (:mod:`learnfly.lockstep`) flies exactly these trials:
+
+* world truth and mocap poses through their Zenoh payloads (float32 fields,
+  :mod:`learnfly.payloads`), GCS commands and FCC status through their JSON messages;
+* the FCC's actions become the MAVLink messages MAVSDK sends (:class:`fcc.mavlink_fcu.
+  MavlinkFcu`), packed and parsed by pymavlink, and go to fcu-sim's own
+  :class:`fcu_sim.mavlink.endpoint.Endpoint` (its validation, its set-point delay, its
+  commands); the endpoint's telemetry and replies travel back the same way and are the
+  FCC's only view of the FCU.
+
+The order inside each :data:`learnfly.lockstep.IO_PERIOD` tick is the lockstep order:
+the FCU's telemetry of the tick, the truth to the cameras, the GCS's commands, the mocap
+frames, the FCC's step and its messages to the FCU, handled at the tick.
 """
 
 from __future__ import annotations
 
-from collections import Counter, deque
+from collections import deque
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mav
 
-from fcc import actions as act
-from fcc import mavlink_encoding as enc
 from fcc.controllers import VehicleModel
-from fcc.core import FccConfig, FccCore, FcuDigest, Geofence
-from fcu_sim.control.position import TrajectorySetpoint
+from fcc.core import FccConfig, FccCore, Geofence
+from fcc.mavlink_fcu import MavlinkFcu
+from fcu_sim.geofence import Geofence as FcuGeofence
 from fcu_sim.harness import Simulation
-from fcu_sim.mavlink import setpoints
+from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
 from fcu_sim.telemetry_digest import digest
 from gcs.arena import Arena, load_arena
-from gcs.mocap import MocapEmulator, TruthSample
+from gcs.mocap import MocapEmulator, MocapPose, TruthSample
 from learnfly import commands as cmds
-from learnfly.px4 import LandedState, NavState
+from learnfly import lockstep
+from learnfly import messages as msg
+from learnfly.payloads import encode_truth
+
+FCC_SYSID, FCC_COMPID = 1, 191  # MAVSDK as a companion computer
 
 
-class InProcessExecutor:
-    """FCC actions -> the simulation, through the FCU's MAVLink set-point validation.
+class MavlinkWire:
+    """Pack and parse with pymavlink, as a UDP link does (float32 fields, the same
+    decoder): ``through(messages)`` gives what the other end receives."""
 
-    ``refused[what]`` counts the refusals ("Set-point", "Vision"), ``refusals`` keeps the
-    latest ``(t, what, reason)``.
-    """
+    def __init__(self, sysid: int, compid: int):
+        self._packer = mav.MAVLink(None, sysid, compid)
+        self._decoder = mav.MAVLink(None, 0, 0)
+        self._decoder.robust_parsing = True
 
-    def __init__(self, sim: Simulation):
-        self.sim = sim
-        self.want_offboard = False
-        self.refused: Counter[str] = Counter()
-        self.refusals: deque[tuple[float, str, str]] = deque(maxlen=256)
+    def through(self, messages) -> list:
+        out = []
+        for m in messages:
+            try:
+                got = self._decoder.decode(bytearray(m.pack(self._packer)))
+            except Exception:  # noqa: BLE001 - unpackable: lost on the wire, as over UDP
+                continue
+            if got is not None and got.get_type() != "BAD_DATA":
+                out.append(got)
+        return out
 
-    def _refuse(self, what: str, reason: str) -> None:
-        self.refused[what] += 1
-        self.refusals.append((self.sim.t, what, reason))
 
-    def _offboard(self, sp, reason: str) -> None:
-        """What fcu-sim's endpoint does with a decoded set-point (``Endpoint._offboard``)."""
-        sim = self.sim
-        if isinstance(sp, TrajectorySetpoint) and sim.setpoint_delay > 0:
-            sim.send(sp)  # the set-point link's delay; the commander checks on delivery
-        elif sp is None or not sim.commander.offboard_setpoint(sim.t, sp):
-            self._refuse("Set-point", reason or "invalid set-point")
+def through_truth(t: float, truth) -> TruthSample:
+    """The world truth as the cameras receive it (``world.truth``, float32)."""
+    m = msg.decode_truth(encode_truth(t, truth.position, truth.quaternion, truth.velocity,
+                                      truth.rates, truth.on_ground, False))
+    return TruthSample(m["t"], np.array(m["position"]), np.array(m["quaternion"]))
 
-    def execute(self, a: act.Action) -> None:
-        """Carry out one FCC action."""
-        sim = self.sim
-        match a:
-            case act.PositionSetpoint():
-                m = enc.encode(a)
-                sp, reason = setpoints.position_target(
-                    m.coordinate_frame, m.type_mask, (m.x, m.y, m.z), (m.vx, m.vy, m.vz),
-                    (m.afx, m.afy, m.afz), m.yaw, m.yaw_rate, sim.estimate.yaw)
-                self._offboard(sp, reason)
-            case act.AttitudeSetpoint():
-                m = enc.encode(a)
-                sp, reason = setpoints.attitude_target(
-                    m.type_mask, m.q, (m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate),
-                    m.thrust, m.thrust_body)
-                self._offboard(sp, reason)
-            case act.VisionPose():
-                m = enc.encode(a)
-                sample, reason = setpoints.vision_fix(sim.t, (m.x, m.y, m.z),
-                                                      euler=(m.roll, m.pitch, m.yaw))
-                if sample is None:
-                    self._refuse("Vision", reason)
-                else:
-                    sim.autopilot.on_position_fix(sample, "vision")
-            case act.StartOffboard():
-                self.want_offboard = True
-            case act.Arm():
-                sim.arm()
-            case act.Disarm():
-                sim.disarm()
-            case act.Takeoff(altitude=alt):
-                sim.takeoff(alt)
-            case act.Land():
-                self.want_offboard = False
-                sim.land()
-            case _:
-                raise TypeError(f"not an FCC action: {a!r}")
 
-    def tick(self) -> None:
-        """Request OFFBOARD until the FCU is in it (as the MAVSDK shell retries)."""
-        if self.want_offboard and self.sim.nav_state != NavState.OFFBOARD:
-            self.want_offboard = not self.sim.set_mode(NavState.OFFBOARD)
+def through_pose(f: MocapPose) -> MocapPose:
+    """A mocap frame as the FCC and the GCS receive it (``mocap.pose``, float32)."""
+    m = msg.decode_mocap(msg.encode_mocap(f.capture_time, f.position, f.quaternion,
+                                          f.tracking_valid))
+    return MocapPose(f.body, m["capture_time"], np.array(m["position"]),
+                     np.array(m["quaternion"]), bool(m["valid"]))
 
 
 class InProcessArena:
     """One vehicle in the arena, all cores in-process. ``command(cmd)`` talks to the FCC
-    as the GCS does; ``run(seconds)`` advances sim time."""
+    as the GCS does (it acts at the FCC's next tick); ``run(seconds)`` advances sim time.
+    ``statuses`` holds the FCC's status messages ((t, dict), every
+    :data:`learnfly.lockstep.STATUS_TICKS` ticks), ``frames`` the mocap frames the GCS saw."""
 
-    TICK = 0.004  # s: truth to the cameras and the FCC loop (250 Hz)
+    TICK = lockstep.IO_PERIOD
 
     def __init__(self, vehicle: str = "antx", arena: Arena | str = "flyart", seed: int = 0,
-                 profile: str | None = None, fcc: FccConfig | None = None):
+                 profile: str | None = None, fcc: FccConfig | None = None, sysid: int = 1):
         self.arena = load_arena(arena) if isinstance(arena, str) else arena
         self.sim = Simulation.create(vehicle, profile, seed=seed)
-        self.sim.vision_enabled = False  # the FCU sees the arena's mocap, through the FCC
+        self.sim.commander.geofence = FcuGeofence.arena()  # as fcu-sim by default
+        self.sim.params.set("GF_ACTION", 2, source="fcu-sim arena default")
+        self.endpoint = Endpoint(self.sim, EndpointConfig(sysid=sysid, vision="mavlink"),
+                                 {"api": "onboard"})
+        self.fcu = MavlinkFcu(sysid, 1)
+        self._up = MavlinkWire(FCC_SYSID, FCC_COMPID)  # FCC -> FCU
+        self._down = MavlinkWire(sysid, 1)  # FCU -> FCC
         body = next((b for b, v in self.arena.bodies.items() if v == vehicle), vehicle)
         self.mocap = MocapEmulator(self.arena.mocap, [body], seed=seed + 1)
         self.fcc = FccCore(fcc or FccConfig(vehicle, body,
@@ -119,15 +104,18 @@ class InProcessArena:
                                             fence=Geofence(self.arena.north, self.arena.east,
                                                            self.arena.down)))
         self.body = body
-        self.executor = InProcessExecutor(self.sim)
-        self.gcs_alive = True  # the GCS heartbeats at 10 Hz while this is True
-        self.frames: list = []  # the mocap frames the GCS saw (it runs the cameras)
+        self.gcs_alive = True  # the GCS heartbeats every 0.1 s while this is True
+        self.frames: list[MocapPose] = []  # the mocap frames the GCS saw (it runs the cameras)
+        self.statuses: deque[tuple[float, dict]] = deque(maxlen=200_000)
+        self._commands: list[bytes] = []
+        self._to_fcc: list = []  # the FCU's replies, for the FCC's next tick
         self.sim.add_task(self.TICK, self._tick, "arena")
-        self.sim.add_task(0.1, self._heartbeat, "gcs-heartbeat")
+        self.sim.add_task(lockstep.HEARTBEAT_TICKS * self.TICK, self._heartbeat,
+                          "gcs-heartbeat")
 
     # ---- GCS side -------------------------------------------------------------------
     def command(self, cmd: cmds.Command) -> None:
-        self.fcc.on_command(self.sim.t, cmd)
+        self._commands.append(cmds.encode(self.sim.t, cmd))
 
     def run(self, seconds: float) -> None:
         self.sim.run(seconds)
@@ -141,20 +129,35 @@ class InProcessArena:
 
     # ---- wiring ---------------------------------------------------------------------
     def _tick(self, sim: Simulation, t: float) -> None:
-        tr = sim.truth
-        self.mocap.on_truth(self.body, TruthSample(t, tr.position, tr.quaternion))
-        for frame in self.mocap.poll(t):
-            self.frames.append(frame)
-            self.fcc.on_mocap(t, frame.capture_time, frame.position, frame.quaternion,
-                              frame.tracking_valid)
-        est = sim.estimate
-        self.fcc.on_fcu(t, FcuDigest(armed=sim.armed,
-                                     in_air=sim.landed_state != LandedState.ON_GROUND,
-                                     mode=sim.nav_state.name, position=est.position,
-                                     velocity=est.velocity))
-        for action in self.fcc.step(t):
-            self.executor.execute(action)
-        self.executor.tick()
+        ep, fcu, fcc = self.endpoint, self.fcu, self.fcc
+        down = self._to_fcc + [m for link, m in ep.periodic(t, 0.0) if link in (None, "api")]
+        self._to_fcc = []
+        for m in self._down.through(down):
+            fcu.on_message(m, t)
+        self.mocap.on_truth(self.body, through_truth(t, sim.truth))
+        frames = [through_pose(f) for f in self.mocap.poll(t)]
+        for raw in self._commands:
+            fcc.on_command(t, cmds.decode(raw)[1])
+        self._commands.clear()
+        for f in frames:
+            self.frames.append(f)
+            fcc.on_mocap(t, f.capture_time, f.position, f.quaternion, f.tracking_valid)
+        seen = fcu.digest()
+        if seen is not None:
+            fcc.on_fcu(t, seen)
+        for action in fcc.step(t):
+            fcu.execute(action, t)
+        fcu.tick(t)
+        for m in self._up.through(fcu.take()):
+            self._to_fcc.extend(m2 for link, m2 in ep.handle(m, "api", t, 0.0)
+                                if link in (None, "api"))
+        if lockstep.io_tick(t) % lockstep.STATUS_TICKS == 0:
+            self.statuses.append((t, msg.decode_json(msg.encode_json(t, fcc.status()))))
+
+    # ---- views ----------------------------------------------------------------------
+    def status(self) -> dict:
+        """The FCC's newest status message ({} before the first)."""
+        return self.statuses[-1][1] if self.statuses else {}
 
     @property
     def truth(self):
@@ -164,6 +167,10 @@ class InProcessArena:
         """The FCU telemetry fields fcu-sim publishes on ``learnfly/fcu/<veh>/telemetry``
         (one builder: :func:`fcu_sim.telemetry_digest.digest`)."""
         return digest(self.sim.autopilot)
+
+    def refusals(self) -> dict[str, int]:
+        """The FCU endpoint's refusal counters (``Set-point_refused``, ``Vision_refused``)."""
+        return {k: n for k, n in self.endpoint.counters.items() if k.endswith("_refused")}
 
     def horizontal_error(self, target: np.ndarray) -> float:
         return float(np.linalg.norm(self.sim.truth.position[:2] - np.asarray(target)[:2]))

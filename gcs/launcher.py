@@ -50,6 +50,7 @@ class Launcher:
     fcu_extra: list[str] = field(default_factory=list)
     api_port: int | None = None  # the FCC listens, fcu-sim sends (default 14540 + instance)
     arena: str = "flyart"
+    lockstep: bool = False  # every child on the arena's lockstep clock
     children: list[Spawned] = field(default_factory=list)
     dead: Spawned | None = None  # the first child found dead by the watcher
     say: object = None  # callable(text) for the one-line death notice (default: stderr)
@@ -72,22 +73,23 @@ class Launcher:
         return ["--parent-pid", str(os.getpid())]
 
     def start(self) -> Launcher:
+        ls = ["--lockstep"] if self.lockstep else []
         self._spawn("mocap", ["gcs.mocap_process", "--arena", self.arena, "--listen",
                               self.zenoh, "--vehicle", self.vehicle, "--seed",
-                              str(self.seed + 1), *self._parent])
+                              str(self.seed + 1), *ls, *self._parent])
         api = self.api_port if self.api_port is not None else 14540 + self.instance
         fcu = ["fcu_sim", "--vehicle", self.vehicle, "--instance", str(self.instance),
                "--api-port", str(api),
                "--speed", f"{self.speed:g}", "--seed", str(self.seed), "--vision", "mavlink",
                "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle",
-               "--name", self.vehicle, *self._parent, *self.fcu_extra]
+               "--name", self.vehicle, *ls, *self._parent, *self.fcu_extra]
         if self.profile:
             fcu += ["--profile", self.profile]
         self._spawn("fcu_sim", fcu)
         self._spawn("fcc", ["fcc.process", "--vehicle", self.vehicle, "--fcu",
                             f"udpin://127.0.0.1:{api}", "--zenoh-connect",
                             self.zenoh, "--speed", f"{self.speed:g}", "--arena",
-                            str(load_arena(self.arena).source), *self._parent])
+                            str(load_arena(self.arena).source), *ls, *self._parent])
         (self.run_dir / "pids.json").write_text(json.dumps(
             {c.name: c.proc.pid for c in self.children} | {"gcs": os.getpid()}))
         threading.Thread(target=self._watch, name="launcher-watch", daemon=True).start()

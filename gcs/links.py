@@ -13,7 +13,6 @@ also on errors and Ctrl-C. Both links log the same channels (:mod:`gcs.logwire`)
 from __future__ import annotations
 
 import time
-from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -24,7 +23,6 @@ import numpy as np
 from gcs.arena import Arena
 from gcs.logwire import wire_inprocess
 from learnfly import commands as cmds
-from learnfly.px4 import LandedState
 
 KINDS = ("inprocess", "spawn", "attach")
 
@@ -41,6 +39,7 @@ class LinkOptions:
     fcu_extra: tuple[str, ...] = field(default_factory=tuple)
     wait: float = 60.0  # wall s to wait for the vehicle
     truth_hz: float = 250.0  # in-process truth logging rate
+    lockstep: bool = False  # processes only: one sim clock for the arena (learnfly.lockstep)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -54,24 +53,21 @@ class LinkOptions:
 
 
 class InProcessLink:
-    """:class:`gcs.runner.ArenaLink` over :class:`gcs.inprocess.InProcessArena`; the FCU's
-    mode is sampled every 0.05 s of sim time for :meth:`health_data` (read only)."""
-
-    MODE_PERIOD = 0.05  # s of sim time
+    """:class:`gcs.runner.ArenaLink` over :class:`gcs.inprocess.InProcessArena`. Like
+    :class:`gcs.process.ZenohLink` it knows the FCU only from the FCC's status messages
+    (:attr:`InProcessArena.statuses`), so both links see the same modes at the same
+    instants."""
 
     def __init__(self, arena):
         self.arena = arena
-        self.modes: deque[tuple[float, str, bool]] = deque(maxlen=100_000)
-        arena.sim.add_task(self.MODE_PERIOD, self._sample_mode, "trial-health")
-
-    def _sample_mode(self, sim, t: float) -> None:
-        self.modes.append((t, sim.nav_state.name, sim.landed_state == LandedState.IN_AIR))
 
     def health_data(self, t0: float, t1: float):
         """(set-point times, mocap capture times, (t, mode, in_air) samples) in [t0, t1]."""
         sp = [r.t for r in self.arena.fcc.sent if t0 <= r.t <= t1]
         mc = [f.capture_time for f in self.arena.frames if t0 <= f.capture_time <= t1]
-        return sp, mc, [m for m in self.modes if t0 <= m[0] <= t1]
+        modes = [(t, str(s.get("fcu_mode")), bool(s.get("in_air")))
+                 for t, s in self.arena.statuses if t0 <= t <= t1]
+        return sp, mc, modes
 
     def now(self) -> float:
         return self.arena.sim.t
@@ -84,28 +80,36 @@ class InProcessLink:
             self.arena.run(seconds)
 
     def frames_since(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
-        frames = self.arena.frames
-        k = len(frames)
-        while k > 0 and frames[k - 1].capture_time >= t0:
-            k -= 1
-        sel = frames[k:]
-        return (np.array([f.capture_time for f in sel]),
-                np.array([f.position for f in sel]).reshape(-1, 3))
+        return frames_since(self.arena.frames, t0)
+
+    def _status(self, key: str, default=None):
+        return self.arena.status().get(key, default)
 
     def flying(self) -> bool:
-        return self.arena.sim.landed_state == LandedState.IN_AIR
+        return bool(self._status("in_air", False))
 
     def mode(self) -> str:
-        return self.arena.sim.nav_state.name
+        return str(self._status("fcu_mode", "UNKNOWN"))
 
     def landed(self) -> bool:
-        return self.arena.sim.landed_state == LandedState.ON_GROUND
+        return not self.flying()
 
     def armed(self) -> bool:
-        return self.arena.sim.armed
+        return bool(self._status("armed", False))
 
     def controller(self) -> str:
-        return str(self.arena.fcc.status().get("controller", "px4"))
+        return str(self._status("controller", "px4"))
+
+
+def frames_since(frames, t0: float) -> tuple[np.ndarray, np.ndarray]:
+    """(capture times, positions) of the frames captured at ``t0`` or later (``frames`` in
+    arrival order, capture times rising)."""
+    k = len(frames)
+    while k > 0 and frames[k - 1].capture_time >= t0:
+        k -= 1
+    sel = [frames[i] for i in range(k, len(frames))]
+    return (np.array([f.capture_time for f in sel]),
+            np.array([f.position for f in sel]).reshape(-1, 3))
 
 
 @contextmanager
@@ -132,10 +136,28 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
             run_dir.mkdir(parents=True, exist_ok=True)
             launcher = Launcher(run_dir, vehicle, profile, opts.speed, seed, opts.instance,
                                 zenoh=opts.zenoh, fcu_extra=list(opts.fcu_extra),
-                                api_port=opts.api_port,
-                                arena=arena.source).start()
+                                api_port=opts.api_port, arena=arena.source,
+                                lockstep=opts.lockstep).start()
         node = GcsNode(arena, vehicle, speed=opts.speed, flightlog=flog,
-                       connect=[opts.zenoh]).start()
+                       connect=[opts.zenoh])
+        watch = launcher.check if launcher is not None else None
+        if opts.lockstep:
+            from gcs.lockstep_link import LockstepLink
+
+            node.heartbeat = False  # the grants are the GCS's sign of life
+            node.start()
+            progress(f"waiting for {vehicle} (lockstep: gcs mocap, fcu-sim and fcc, up to "
+                     f"{opts.wait:.0f} s)")
+            link = LockstepLink.for_vehicle(node, vehicle, profile, watch=watch)
+            link.launcher = launcher
+            try:
+                link.wait_ready(opts.wait)
+                link.advance(1.0)  # as the in-process arena: mocap flows, the EKF converges
+                yield link
+            finally:
+                link.close()
+            return
+        node.start()
         progress(f"waiting for {vehicle} (world truth and FCC status, up to "
                  f"{opts.wait:.0f} s)")
         t0 = time.monotonic()
@@ -145,7 +167,7 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
             if time.monotonic() - t0 > opts.wait:
                 raise ArenaLostError("arena", "no world truth or FCC status: are gcs mocap, "
                                      "fcu-sim and fcc running (or use --spawn)?")
-        link = ZenohLink(node, watch=launcher.check if launcher is not None else None)
+        link = ZenohLink(node, watch=watch)
         link.launcher = launcher
         link.advance(1.0)  # mocap flows, the FCU's estimator converges on the vision
         yield link

@@ -22,6 +22,7 @@ import numpy as np
 from gcs.arena import load_arena
 from gcs.mocap import MocapEmulator, TruthSample
 from learnfly import keys
+from learnfly import lockstep as ls
 from learnfly import messages as msg
 from learnfly.config import ConfigError
 from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
@@ -34,20 +35,24 @@ class MocapNode:
     """Truth in, poses out, one emulator per tracked body."""
 
     def __init__(self, arena, listen: list[str], seed: int = 0,
-                 vehicles: list[str] | None = None):
+                 vehicles: list[str] | None = None, lockstep: bool = False):
         self.arena = arena
         self.listen = listen
         bodies = {b: v for b, v in arena.bodies.items() if vehicles is None or v in vehicles}
         self.emulators = {b: MocapEmulator(arena.mocap, [b], seed=seed + i)
                           for i, b in enumerate(bodies)}
         self.vehicle_of = bodies
+        self.lockstep = lockstep  # after each truth sample, a done mark (learnfly.lockstep)
+        self.truth_seen = False
         self.published = 0
+        self.poses = dict.fromkeys(bodies, 0)  # poses published per body (lockstep counts)
         self.truth_wall = time.monotonic()  # wall time of the newest truth sample
         self._lock = threading.Lock()
 
     def start(self) -> MocapNode:
         self.session = open_session(listen=self.listen)
         self.pubs = {b: self.session.declare_publisher(keys.mocap_key(b)) for b in self.emulators}
+        self.marks = {b: self.session.declare_publisher(ls.mocap_key(b)) for b in self.emulators}
         self.subs = [self.session.declare_subscriber(keys.truth_key(v), self._handler(b))
                      for b, v in self.vehicle_of.items()]
         log.info("zenoh hub listening on %s; tracking %s at %g Hz", self.listen,
@@ -58,6 +63,7 @@ class MocapNode:
     def _handler(self, body: str):
         emu = self.emulators[body]
         pub = self.pubs[body]
+        mark = self.marks[body]
 
         def on_truth(sample) -> None:
             m = msg.receive(sample, msg.decode_truth, f"truth ({body})", log)
@@ -73,7 +79,17 @@ class MocapNode:
                 pub.put(msg.encode_mocap(f.capture_time, f.position, f.quaternion,
                                          f.tracking_valid))
                 self.published += 1
+                self.poses[body] += 1
+            self.truth_seen = True
+            if self.lockstep:
+                mark.put(ls.encode_mark(t, poses=self.poses[body]))
         return on_truth
+
+    def announce(self) -> None:
+        """Lockstep: the cameras are ready (a mark at t = -1 until the first truth)."""
+        if self.lockstep and not self.truth_seen:
+            for mark in self.marks.values():
+                mark.put(ls.encode_mark(-1.0, poses=0))
 
     def close(self) -> None:
         for s in self.subs:
@@ -84,12 +100,13 @@ class MocapNode:
 TRUTH_SILENT_WALL = 3.0  # s of wall without truth: fcu-sim is gone
 
 
-def _wait_orphan(node: MocapNode, parent: ParentWatch, stop: threading.Event) -> None:
+def _wait_orphan(node: MocapNode, parent: ParentWatch | None, stop: threading.Event) -> None:
     """Run until stopped, or until the spawning gcs is gone and the truth has stopped (the
     cameras stream while the FCC lands the vehicle; fcu-sim exits after the landing)."""
     orphan = OrphanExit()
     while not stop.wait(0.25):
-        if parent.gone():
+        node.announce()
+        if parent is not None and parent.gone():
             if math.isnan(orphan.since):
                 log.warning("the gcs that started this mocap (pid %d) is gone: exiting when "
                             "the truth stops", parent.pid)
@@ -108,7 +125,11 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"Zenoh endpoint to listen on (default {DEFAULT_ENDPOINT})")
     p.add_argument("--vehicle", action="append", default=None,
                    help="track only these vehicles (default: every body of the arena)")
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--seed", type=int, default=1, help="seed of the camera noise and dropouts "
+                   "(body i draws from seed + i)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="lockstep with the arena: a done mark after each truth sample's poses "
+                        "(docs/contracts.md)")
     add_parent_option(p)
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
     a = p.parse_args(argv)
@@ -116,17 +137,14 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(asctime)s mocap %(levelname)s %(message)s")
     try:
         node = MocapNode(load_arena(a.arena), a.listen or [DEFAULT_ENDPOINT], a.seed,
-                         a.vehicle).start()
+                         a.vehicle, lockstep=a.lockstep).start()
     except (ConfigError, TransportError) as exc:
         print(f"gcs mocap: {exc}", file=sys.stderr)
         return 2
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    if a.parent_pid is None:
-        stop.wait()
-    else:
-        _wait_orphan(node, ParentWatch(a.parent_pid), stop)
+    _wait_orphan(node, None if a.parent_pid is None else ParentWatch(a.parent_pid), stop)
     log.info("stopping; %d poses published", node.published)
     node.close()
     return 0

@@ -13,7 +13,7 @@ import logging
 import math
 import threading
 import time
-from collections import deque
+from collections import Counter, deque
 
 import numpy as np
 
@@ -63,6 +63,8 @@ class GcsNode:
         self.truth_count = 0
         self.telemetry_count = 0
         self.heartbeat = True
+        self.received: Counter[str] = Counter()  # samples per stream, decoded or dropped
+        self.on_receive = None  # called after each counted sample (lockstep waits)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._session = None
@@ -119,6 +121,12 @@ class GcsNode:
                                    m["velocity"], m["rates"], flags=m["flags"])
 
     def _on_mocap(self, sample) -> None:
+        try:
+            self._mocap(sample)
+        finally:
+            self._count("mocap")
+
+    def _mocap(self, sample) -> None:
         m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.window_refs)
         if m is None:
             return
@@ -133,6 +141,12 @@ class GcsNode:
                                    t_publish=t_now if math.isfinite(t_now) else None)
 
     def _on_status(self, sample) -> None:
+        try:
+            self._status(sample)
+        finally:
+            self._count("status")
+
+    def _status(self, sample) -> None:
         m = msg.receive(sample, msg.decode_json, "status", log, now=self.clock.window_refs)
         if m is None:
             return
@@ -147,6 +161,12 @@ class GcsNode:
                 self.log.log_status(self.vehicle, m["t"], m)
 
     def _on_setpoint(self, sample) -> None:
+        try:
+            self._setpoint(sample)
+        finally:
+            self._count("setpoint")
+
+    def _setpoint(self, sample) -> None:
         m = msg.receive(sample, msg.decode_json, "set-point", log, now=self.clock.window_refs)
         if m is None:
             return
@@ -170,6 +190,11 @@ class GcsNode:
             data = {k: v for k, v in m.items() if k not in ("t", "v")}
             with self._lock:
                 self.log.log_telemetry(self.vehicle, float(m["t"]), data)
+
+    def _count(self, kind: str) -> None:
+        self.received[kind] += 1
+        if self.on_receive is not None:
+            self.on_receive()
 
     def _heartbeat_loop(self) -> None:
         while not self._stop.is_set():
