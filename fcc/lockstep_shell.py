@@ -18,6 +18,7 @@ import queue
 import socket
 import threading
 import time
+from collections import deque
 from urllib.parse import urlparse
 
 import numpy as np
@@ -58,7 +59,10 @@ class LockstepFcc:
         self.grant: ls.Grant | None = None
         self.grant_wall = time.monotonic()
         self.mocap_t = -math.inf
-        self.mocap_n = 0  # poses the cameras published up to their newest mark
+        # (t, poses published up to then) of the cameras' marks: they may be a tick ahead,
+        # so a tick takes exactly the poses of its own mark
+        self.mocap_marks: deque[tuple[float, int]] = deque(maxlen=64)
+        self.poses_taken = 0
         self.mocap_wall = time.monotonic()
         self.poses_in = self.commands_in = 0  # samples received (decoded or dropped)
         self.n_status = self.n_setpoints = 0  # messages published
@@ -69,8 +73,7 @@ class LockstepFcc:
     # ---- Zenoh callbacks (other threads) ------------------------------------------------
     def _on_mocap(self, sample) -> None:
         m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.window_refs)
-        if m is not None:
-            self.frames.put(m)
+        self.frames.put(m)  # None for a dropped one: the queue stays in step with the count
         with self._cond:
             self.poses_in += 1
             self._cond.notify_all()
@@ -80,8 +83,9 @@ class LockstepFcc:
                         "mocap mark", log)
         if m is not None:
             with self._cond:
-                if m["t"] >= self.mocap_t:
-                    self.mocap_t, self.mocap_n = m["t"], m["n"].get("poses", 0)
+                if m["t"] > self.mocap_t:
+                    self.mocap_t = m["t"]
+                    self.mocap_marks.append((m["t"], m["n"].get("poses", 0)))
                 self.mocap_wall = time.monotonic()
                 self._cond.notify_all()
 
@@ -160,6 +164,8 @@ class LockstepFcc:
                 if not out:
                     return None
                 continue
+            if self.peer is not None and addr != self.peer:
+                continue  # only fcu-sim's API link speaks here (a stray sender is ignored)
             try:
                 decoded = self.decoder.parse_buffer(data) or []
             except Exception:  # noqa: BLE001 - pymavlink raises many kinds on bad bytes
@@ -180,7 +186,7 @@ class LockstepFcc:
         with self._cond:
             while not self.stop.is_set():
                 mocap_ok = self.mocap_released or (self.mocap_t >= t - 1e-9
-                                                    and self.poses_in >= self.mocap_n)
+                                                    and self.poses_in >= self._poses_at(t))
                 g = self.grant
                 if g is not None and g.release and not self.gcs_released:
                     self.gcs_released = True
@@ -201,6 +207,14 @@ class LockstepFcc:
                                 "running free (GCS-lost hold and landing)", ls.SILENT_WALL)
                 self._cond.wait(0.25)
 
+    def _poses_at(self, t: float) -> int:
+        """Poses the cameras had published with their mark of tick ``t`` (lock held)."""
+        n = self.poses_taken
+        for tm, count in self.mocap_marks:
+            if tm <= t + 1e-9:
+                n = count
+        return n
+
     def _tick(self, k: int, fcu_msgs: list) -> None:
         core, fcu, t = self.core, self.fcu, ls.io_time(k)
         self.clock.observe(t)
@@ -213,8 +227,13 @@ class LockstepFcc:
                 core.on_command(t, cmd)
             except CommandError as exc:
                 log.warning("%s", exc)
-        while not self.frames.empty():
-            f = self.frames.get_nowait()
+        with self._cond:
+            due = self.poses_in if self.mocap_released else self._poses_at(t)
+        while self.poses_taken < due:
+            f = self.frames.get()
+            self.poses_taken += 1
+            if f is None:
+                continue
             core.on_mocap(t, f["capture_time"], np.array(f["position"]),
                           np.array(f["quaternion"]), bool(f["valid"]))
         seen = fcu.digest()

@@ -115,7 +115,8 @@ class MavlinkFcu:
                 f = enc.encode(a)
                 self.outbox.append(mav.MAVLink_set_attitude_target_message(
                     0, self.ts, self.tc, f.type_mask, list(f.q), f.body_roll_rate,
-                    f.body_pitch_rate, f.body_yaw_rate, f.thrust, list(f.thrust_body)))
+                    f.body_pitch_rate, f.body_yaw_rate, f.thrust))  # thrust_body: not in
+                # pymavlink's common.xml (MAVSDK sends zeros there)
             case act.StartOffboard():
                 self.offboard_wanted = True
                 self.tick(t)

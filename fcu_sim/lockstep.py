@@ -52,9 +52,10 @@ class LockstepClock:
             self._cond.notify_all()
 
     # ---- the horizon ------------------------------------------------------------------
-    def announce(self, t: float) -> None:
-        """fcu-sim is at ``t`` (reached the horizon, or ready before the first grant)."""
-        self._pub.put(ls.encode_mark(t))
+    def announce(self, t: float, **counts: int) -> None:
+        """fcu-sim is at ``t`` (reached the horizon, or ready before the first grant), with
+        the counts of its truth and telemetry messages."""
+        self._pub.put(ls.encode_mark(t, **counts))
 
     def horizon(self, t: float, timeout: float = 0.25) -> float | None:
         """The granted horizon once it is beyond ``t`` (None: not yet, after ``timeout`` wall
@@ -95,15 +96,15 @@ class LockstepClock:
         deadline = w0 + ls.SILENT_WALL
         while True:
             left = deadline - time.monotonic()
-            if self.stopping():
-                self.fcc_released = True
+            if self.stopping() or (self.grant is not None and self.grant.release):
+                self.fcc_released = True  # shutting down, or the GCS released the arena
                 break
             if left <= 0:
                 self.fcc_released = True
                 log.warning("lockstep: the fcc did not answer tick %d (t = %.3f s) within "
                             "%g s of wall time: going on without it", k, t, ls.SILENT_WALL)
                 break
-            ready, _, _ = select.select([self.link.sock], [], [], min(left, 0.5))
+            ready, _, _ = select.select([self.link.sock], [], [], min(left, 0.05))
             if not ready:
                 continue
             done = False

@@ -42,6 +42,17 @@ def _origin(text: str) -> GeodeticOrigin:
                                          f"and metres AMSL ({exc})") from exc
 
 
+def _start(text: str) -> tuple[float, float]:
+    try:
+        n, e = (float(x) for x in text.split(","))
+        if not (math.isfinite(n) and math.isfinite(e)):
+            raise ValueError("not finite")
+        return n, e
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"start {text!r}: expected NORTH,EAST in metres "
+                                         f"({exc})") from exc
+
+
 def _arena(text: str) -> Geofence:
     try:
         return Geofence.parse(text)
@@ -76,6 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--speed", type=_positive, default=1.0, help="sim time / wall time")
     g.add_argument("--seed", type=int, default=0, help="seed of every noise source")
     g.add_argument("--no-noise", action="store_true", help="noise-free sensors")
+    g.add_argument("--start", type=_start, default=(0.0, 0.0), metavar="N,E",
+                   help="where the vehicle stands at t = 0 (NED metres on the floor)")
     g.add_argument("--lockstep", action="store_true",
                    help="lockstep with the arena (docs/contracts.md): sim time runs only as "
                         "far as the GCS grants on Zenoh, as fast as the CPUs allow, and each "

@@ -86,13 +86,15 @@ class FcuSimProcess:
     # ---- set-up -----------------------------------------------------------------------
     def setup(self) -> None:
         from fcu_sim.harness import Simulation, compile_kernels
+        from fcu_sim.vehicle import start_state
         from learnfly.px4 import ParamError
 
         a = self.args
         took = compile_kernels(a.vehicle)  # before the real-time loop: no mid-flight stall
         log.info("kernels ready in %.1f s (compiled once, then cached)", took)
         self.sim = Simulation.create(a.vehicle, a.profile, seed=a.seed, noise=not a.no_noise,
-                                     setpoint_delay=options.setpoint_delay(a))
+                                     setpoint_delay=options.setpoint_delay(a),
+                                     x0=start_state(*a.start))
         params = self.sim.params
         if not a.no_geofence:
             self.sim.commander.geofence = a.arena
@@ -258,12 +260,12 @@ class FcuSimProcess:
                 break
             horizon = clock.horizon(sim.t)
             if horizon is None:
-                clock.announce(sim.t)  # ready, or waiting: the GCS sees where we are
+                clock.announce(sim.t, **self.zenoh.counts)  # ready, or waiting
                 continue
             if not math.isfinite(horizon):
                 break
             sim.run(min(horizon, end) - sim.t)
-            clock.announce(sim.t)
+            clock.announce(sim.t, **self.zenoh.counts)
         wall = time.monotonic() - w0
         log.info("lockstep: sim %.2f s in wall %.2f s (%.1fx real time), %d ticks, %.2f s "
                  "waiting for the fcc", sim.t - t0, wall, (sim.t - t0) / max(wall, 1e-9),

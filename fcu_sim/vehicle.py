@@ -74,6 +74,15 @@ def rigid_body(d: VehicleDescription) -> RigidBodyParams:
     )
 
 
+def start_state(north: float = 0.0, east: float = 0.0) -> np.ndarray:
+    """The state vector of a vehicle at rest on the floor at ``(north, east)``, level."""
+    from fcu_sim.physics.quadrotor import N_STATE
+
+    x = np.zeros(N_STATE)
+    x[0], x[1], x[6] = north, east, 1.0
+    return x
+
+
 def load_vehicle(name_or_path: str, profile: str | None = None) -> Vehicle:
     """Load a vehicle file (:func:`learnfly.vehicle.load_description`) for the simulator."""
     d = load_description(name_or_path, profile)

@@ -3,6 +3,7 @@
     gcs fly MISSION.yaml [--spawn | --inprocess] [--speed K] [--seed S] [--out DIR]
     gcs transfer MISSION.yaml [--inprocess | --spawn] [--speed K] [--seed S] [--out DIR]
     gcs up --vehicle antx [--speed K] [--seed S]        # start the arena, fly by hand
+    gcs fleet FLEET.yaml [--seed S] [--out DIR]        # several vehicles at once, lockstep
     gcs mocap [--arena flyart] [--listen tcp/127.0.0.1:7447]   # the cameras + Zenoh hub
     gcs learn RUN.mcap                                  # redo the learning from the log
     gcs review RUN.mcap                                 # Table 9.4, plots, report.md
@@ -51,6 +52,12 @@ def _fly(args: argparse.Namespace) -> int:
     from gcs import session
 
     return session.fly(args.mission, _link(args), seed=args.seed, out=args.out)
+
+
+def _fleet(args: argparse.Namespace) -> int:
+    from gcs.fleet import fly_fleet
+
+    return fly_fleet(args.mission, _link(args, "spawn"), seed=args.seed, out=args.out)
 
 
 def _up(args: argparse.Namespace) -> int:
@@ -175,6 +182,22 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--seed", type=int, default=None, help="override the mission's seed")
     _link_arguments(tr, "fly every phase in this process (the default)")
     tr.set_defaults(fn=_transfer)
+    fl = sub.add_parser("fleet", help="several vehicles learning at once in one lockstep "
+                        "arena (spawns every process)")
+    fl.add_argument("mission", help="fleet file, e.g. missions/fleet_antx_adam0.yaml")
+    fl.add_argument("--out", default=None, help="run directory (default runs/<mission>-<time>)")
+    fl.add_argument("--seed", type=int, default=None, help="override the fleet's seed (member "
+                    "i flies with seed + i)")
+    fl.add_argument("--instance", type=int, default=0, help="fcu-sim instance of the first "
+                    "vehicle (the others follow: ports and system ids)")
+    fl.add_argument("--zenoh-port", type=int, default=7447,
+                    help="the hub (gcs mocap) listens on tcp/127.0.0.1:PORT")
+    fl.add_argument("--api-port", type=int, default=None, metavar="PORT",
+                    help="the first vehicle's MAVLink API port (the others: PORT + i; default "
+                         "14540 + instance)")
+    fl.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
+                    help="extra fcu-sim argument for every vehicle")
+    fl.set_defaults(fn=_fleet)
     return p
 
 

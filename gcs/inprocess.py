@@ -32,6 +32,7 @@ from fcu_sim.geofence import Geofence as FcuGeofence
 from fcu_sim.harness import Simulation
 from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
 from fcu_sim.telemetry_digest import digest
+from fcu_sim.vehicle import start_state
 from gcs.arena import Arena, load_arena
 from gcs.mocap import MocapEmulator, MocapPose, TruthSample
 from learnfly import commands as cmds
@@ -87,9 +88,10 @@ class InProcessArena:
     TICK = lockstep.IO_PERIOD
 
     def __init__(self, vehicle: str = "antx", arena: Arena | str = "flyart", seed: int = 0,
-                 profile: str | None = None, fcc: FccConfig | None = None, sysid: int = 1):
+                 profile: str | None = None, fcc: FccConfig | None = None, sysid: int = 1,
+                 start: tuple[float, float] = (0.0, 0.0)):
         self.arena = load_arena(arena) if isinstance(arena, str) else arena
-        self.sim = Simulation.create(vehicle, profile, seed=seed)
+        self.sim = Simulation.create(vehicle, profile, seed=seed, x0=start_state(*start))
         self.sim.commander.geofence = FcuGeofence.arena()  # as fcu-sim by default
         self.sim.params.set("GF_ACTION", 2, source="fcu-sim arena default")
         self.endpoint = Endpoint(self.sim, EndpointConfig(sysid=sysid, vision="mavlink"),
@@ -107,6 +109,8 @@ class InProcessArena:
         self.gcs_alive = True  # the GCS heartbeats every 0.1 s while this is True
         self.frames: list[MocapPose] = []  # the mocap frames the GCS saw (it runs the cameras)
         self.statuses: deque[tuple[float, dict]] = deque(maxlen=200_000)
+        self.texts: list[tuple[float, str]] = []  # the FCU's STATUSTEXTs (t, text)
+        self.refused: list[tuple[float, str]] = []  # GCS commands the FCC refused
         self._commands: list[bytes] = []
         self._to_fcc: list = []  # the FCU's replies, for the FCC's next tick
         self.sim.add_task(self.TICK, self._tick, "arena")
@@ -134,10 +138,15 @@ class InProcessArena:
         self._to_fcc = []
         for m in self._down.through(down):
             fcu.on_message(m, t)
+            if m.get_type() == "STATUSTEXT":
+                self.texts.append((t, str(m.text)))
         self.mocap.on_truth(self.body, through_truth(t, sim.truth))
         frames = [through_pose(f) for f in self.mocap.poll(t)]
         for raw in self._commands:
-            fcc.on_command(t, cmds.decode(raw)[1])
+            try:
+                fcc.on_command(t, cmds.decode(raw)[1])
+            except cmds.CommandError as exc:  # as the fcc process: refused and logged
+                self.refused.append((t, str(exc)))
         self._commands.clear()
         for f in frames:
             self.frames.append(f)

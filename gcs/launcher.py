@@ -51,6 +51,9 @@ class Launcher:
     api_port: int | None = None  # the FCC listens, fcu-sim sends (default 14540 + instance)
     arena: str = "flyart"
     lockstep: bool = False  # every child on the arena's lockstep clock
+    start_at: tuple[float, float] = (0.0, 0.0)  # where the vehicle stands at t = 0
+    mocap: bool = True  # start gcs mocap (a fleet starts it once, for every vehicle)
+    tracked: list[str] = field(default_factory=list)  # the mocap's vehicles (default: ours)
     children: list[Spawned] = field(default_factory=list)
     dead: Spawned | None = None  # the first child found dead by the watcher
     say: object = None  # callable(text) for the one-line death notice (default: stderr)
@@ -74,15 +77,18 @@ class Launcher:
 
     def start(self) -> Launcher:
         ls = ["--lockstep"] if self.lockstep else []
-        self._spawn("mocap", ["gcs.mocap_process", "--arena", self.arena, "--listen",
-                              self.zenoh, "--vehicle", self.vehicle, "--seed",
-                              str(self.seed + 1), *ls, *self._parent])
+        if self.mocap:
+            tracked = [a for v in self.tracked or [self.vehicle] for a in ("--vehicle", v)]
+            self._spawn("mocap", ["gcs.mocap_process", "--arena", self.arena, "--listen",
+                                  self.zenoh, *tracked, "--seed", str(self.seed + 1), *ls,
+                                  *self._parent])
         api = self.api_port if self.api_port is not None else 14540 + self.instance
         fcu = ["fcu_sim", "--vehicle", self.vehicle, "--instance", str(self.instance),
                "--api-port", str(api),
                "--speed", f"{self.speed:g}", "--seed", str(self.seed), "--vision", "mavlink",
                "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle",
-               "--name", self.vehicle, *ls, *self._parent, *self.fcu_extra]
+               "--name", self.vehicle, f"--start={self.start_at[0]:g},{self.start_at[1]:g}",
+               *ls, *self._parent, *self.fcu_extra]
         if self.profile:
             fcu += ["--profile", self.profile]
         self._spawn("fcu_sim", fcu)

@@ -114,14 +114,15 @@ def frames_since(frames, t0: float) -> tuple[np.ndarray, np.ndarray]:
 
 @contextmanager
 def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: LinkOptions,
-              flog, run_dir: Path, progress=print) -> Iterator:
+              flog, run_dir: Path, progress=print,
+              start: tuple[float, float] = (0.0, 0.0)) -> Iterator:
     """An :class:`ArenaLink` to ``vehicle`` in ``arena``, logging to ``flog`` (None: no
     log); the processes' logs (``spawn``) go to ``run_dir``. A Zenoh link carries its
     ``node`` and ``launcher`` (None unless spawned)."""
     if opts.kind == "inprocess":
         from gcs.inprocess import InProcessArena
 
-        world = InProcessArena(vehicle, arena, seed=seed, profile=profile)
+        world = InProcessArena(vehicle, arena, seed=seed, profile=profile, start=start)
         if flog is not None:
             wire_inprocess(world, flog, vehicle, opts.truth_hz)
         world.run(1.0)
@@ -137,25 +138,27 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
             launcher = Launcher(run_dir, vehicle, profile, opts.speed, seed, opts.instance,
                                 zenoh=opts.zenoh, fcu_extra=list(opts.fcu_extra),
                                 api_port=opts.api_port, arena=arena.source,
-                                lockstep=opts.lockstep).start()
+                                lockstep=opts.lockstep, start_at=start).start()
         node = GcsNode(arena, vehicle, speed=opts.speed, flightlog=flog,
                        connect=[opts.zenoh])
         watch = launcher.check if launcher is not None else None
         if opts.lockstep:
-            from gcs.lockstep_link import LockstepLink
+            from gcs.lockstep_link import ArenaClock, LockstepLink, physics_dt
 
             node.heartbeat = False  # the grants are the GCS's sign of life
             node.start()
             progress(f"waiting for {vehicle} (lockstep: gcs mocap, fcu-sim and fcc, up to "
                      f"{opts.wait:.0f} s)")
-            link = LockstepLink.for_vehicle(node, vehicle, profile, watch=watch)
+            clock = ArenaClock(node._session, physics_dt(vehicle, profile), watch=watch)
+            clock.add(node)
+            link = LockstepLink(node, clock, watch=watch)
             link.launcher = launcher
             try:
-                link.wait_ready(opts.wait)
+                clock.wait_ready(opts.wait)
                 link.advance(1.0)  # as the in-process arena: mocap flows, the EKF converges
                 yield link
             finally:
-                link.close()
+                clock.close()
             return
         node.start()
         progress(f"waiting for {vehicle} (world truth and FCC status, up to "

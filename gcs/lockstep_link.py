@@ -1,11 +1,15 @@
 """The GCS's side of the arena's lockstep (:mod:`learnfly.lockstep`, docs/contracts.md).
 
-:class:`LockstepLink` is a :class:`gcs.process.ZenohLink` whose sim time is the horizon the
-GCS granted: :meth:`advance` grants ``now + seconds`` (rounded to the vehicle's physics
-tick, as :meth:`fcu_sim.harness.Simulation.run` rounds) and returns when fcu-sim reached
-it, the FCC finished its last tick before it and the cameras published that tick: every
-message of the ticks before the horizon is then in. The grant is repeated every
-:data:`learnfly.lockstep.KEEPALIVE_WALL` s of wall time, the GCS's sign of life. A lost
+:class:`ArenaClock` is the arena's one sim clock seen from the GCS: it grants horizons on
+``learnfly/lockstep/grant`` (repeated every :data:`learnfly.lockstep.KEEPALIVE_WALL` s of
+wall time, the GCS's sign of life) and knows the arena has reached one when, for every
+vehicle, fcu-sim reached it, the FCC finished its last tick before it and the cameras
+published that tick, and the messages their marks count are in: every message of the ticks
+before the horizon has then arrived. Several mission runners may share one clock (a fleet,
+:mod:`gcs.fleet`): each asks for its own horizon, the clock grants the smallest, so the
+arena stops at every instant one of them acts on and each vehicle flies as it would alone.
+
+:class:`LockstepLink` is one vehicle's :class:`gcs.process.ZenohLink` on that clock. A lost
 process (the launcher's watch, or no progress for :data:`WAIT_WALL` s) releases the arena
 (every process then runs free at ``--speed``) before :class:`ArenaLostError` is raised, so
 that the landing that follows works as in a free-running arena.
@@ -13,9 +17,11 @@ that the landing that follows works as in a free-running arena.
 
 from __future__ import annotations
 
+import logging
 import math
 import threading
 import time
+from collections.abc import Callable
 
 from gcs.process import ArenaLostError, GcsNode, ZenohLink
 from learnfly import lockstep as ls
@@ -23,48 +29,60 @@ from learnfly.messages import receive
 from learnfly.vehicle import load_description
 
 WAIT_WALL = 2 * ls.SILENT_WALL + 5.0  # s of wall without progress: a participant is gone
+# s of sim time: the longest grant, so that the log (flushed every 0.2 s of sim time) and
+# the GCS never run more than this behind the arena (a killed GCS loses at most this)
+MAX_STEP = 0.2
+log = logging.getLogger("gcs")
 
 
-class LockstepLink(ZenohLink):
-    """See the module docstring. ``vehicles`` are (vehicle, body) pairs on one clock."""
+def physics_dt(vehicle: str, profile: str | None = None) -> float:
+    """The vehicle's physics tick (s): horizons are whole ticks, as ``Simulation.run``."""
+    loops = load_description(vehicle, profile).sim.get("loops", {}) or {}
+    return 1.0 / float(loops.get("physics_hz", 1000.0))
 
-    def __init__(self, node: GcsNode, vehicles: list[tuple[str, str]], physics_hz: float,
-                 watch=None):
-        super().__init__(node, watch=watch)
-        self.vehicles = vehicles
-        self.dt = 1.0 / physics_hz
+
+class ArenaClock:
+    """The arena's sim clock, granted by this GCS (see the module docstring)."""
+
+    def __init__(self, session, dt: float, watch: Callable[[], None] | None = None):
+        self.dt = dt
         self.t = 0.0
+        self.watch = watch
         self.seq = 0
         self.released = False
-        self.grant_wall_total = 0.0  # wall s spent in advance()
-        self.granted_total = 0.0  # sim s granted
+        self.nodes: dict[str, GcsNode] = {}
+        self.sent: dict[str, int] = {}  # commands per vehicle
+        self.wants: dict[int, float] = {}  # horizon asked by each runner (id of its link)
+        self.on_reached: list[Callable[[float], None]] = []  # e.g. the separation check
+        self.max_step = MAX_STEP  # s of sim time: the longest grant
         self._marks: dict[str, float] = {}
-        self._counts: dict[str, dict[str, int]] = {}  # key -> the sender's counts
-        self.sent: dict[str, int] = {veh: 0 for veh, _ in vehicles}  # commands per vehicle
+        self._counts: dict[str, dict[str, int]] = {}
         self._cond = threading.Condition()
-        node.on_receive = self._notify
-        s = node._session
-        self._pub = s.declare_publisher(ls.GRANT_KEY)
-        self._subs = []
-        for veh, body in vehicles:
-            for key in (ls.fcu_key(veh), ls.fcc_key(veh), ls.mocap_key(body)):
-                self._subs.append(s.declare_subscriber(key, self._on_mark(key)))
+        self._driving = False
+        self._session = session
+        self._pub = session.declare_publisher(ls.GRANT_KEY)
+        self._subs: list = []
         self._grant: ls.Grant | None = None
         self._stop = threading.Event()
         threading.Thread(target=self._keepalive, name="lockstep-keepalive", daemon=True).start()
 
-    @classmethod
-    def for_vehicle(cls, node: GcsNode, vehicle: str, profile: str | None, watch=None
-                    ) -> LockstepLink:
-        loops = load_description(vehicle, profile).sim.get("loops", {}) or {}
-        return cls(node, [(vehicle, node.body)], float(loops.get("physics_hz", 1000.0)),
-                   watch=watch)
+    def add(self, node: GcsNode) -> None:
+        """Track ``node``'s vehicle (its fcu-sim, FCC and cameras)."""
+        self.nodes[node.vehicle] = node
+        self.sent.setdefault(node.vehicle, 0)
+        node.heartbeat = False  # the grants are the GCS's sign of life
+        node.on_receive = self._notify
+        for key in self._keys(node):
+            self._subs.append(self._session.declare_subscriber(key, self._on_mark(key)))
+
+    @staticmethod
+    def _keys(node: GcsNode) -> tuple[str, str, str]:
+        return ls.fcu_key(node.vehicle), ls.fcc_key(node.vehicle), ls.mocap_key(node.body)
 
     # ---- marks and grants ---------------------------------------------------------------
     def _on_mark(self, key: str):
         def on(sample) -> None:
-            m = receive(sample, ls.decode_mark, key,
-                        _log())
+            m = receive(sample, ls.decode_mark, key, log)
             if m is not None:
                 with self._cond:
                     if m["t"] >= self._marks.get(key, -math.inf):
@@ -87,49 +105,36 @@ class LockstepLink(ZenohLink):
                 self._pub.put(g.encode())
 
     def _behind(self, horizon: float) -> list[str]:
-        """The marks that have not reached what ``horizon`` needs yet."""
+        """The marks (or counted messages) the arena still owes for ``horizon``."""
         last_tick = ls.io_time(math.ceil(horizon / ls.IO_PERIOD - 1e-9) - 1)
         late = []
-        for veh, body in self.vehicles:
-            for key, need in ((ls.fcu_key(veh), horizon - self.dt / 2),
-                              (ls.fcc_key(veh), last_tick - 1e-9),
-                              (ls.mocap_key(body), last_tick - 1e-9)):
+        for node in self.nodes.values():
+            fcu, fcc, cam = self._keys(node)
+            for key, need in ((fcu, horizon - self.dt / 2), (fcc, last_tick - 1e-9),
+                              (cam, last_tick - 1e-9)):
                 if self._marks.get(key, -math.inf) < need:
                     late.append(key)
-            got = self.node.received  # what the marks say was published must be in
-            n_fcc, n_cam = self._counts.get(ls.fcc_key(veh), {}), \
-                self._counts.get(ls.mocap_key(body), {})
+            got, n_fcc, n_cam = node.received, self._counts.get(fcc, {}), \
+                self._counts.get(cam, {})
+            n_fcu = self._counts.get(fcu, {})
+            if got["truth"] < n_fcu.get("truth", 0) or \
+                    got["telemetry"] < n_fcu.get("telemetry", 0):
+                late.append(fcu)  # logged before the horizon moves: a kill loses little
             if got["status"] < n_fcc.get("status", 0) or \
                     got["setpoint"] < n_fcc.get("setpoints", 0):
-                late.append(ls.fcc_key(veh))
+                late.append(fcc)
             if got["mocap"] < n_cam.get("poses", 0):
-                late.append(ls.mocap_key(body))
+                late.append(cam)
         return late
 
-    def wait_ready(self, timeout: float) -> None:
-        """Until fcu-sim, the FCC and the cameras of every vehicle have said they are there."""
-        end = time.monotonic() + timeout
-        with self._cond:
-            while True:
-                missing = [k for veh, body in self.vehicles for k in
-                           (ls.fcu_key(veh), ls.fcc_key(veh), ls.mocap_key(body))
-                           if k not in self._marks]
-                if not missing:
-                    return
-                if time.monotonic() > end:
-                    raise ArenaLostError(_who(missing[0]), "lockstep: no word from "
-                                         f"{', '.join(missing)} within {timeout:g} s: are gcs "
-                                         "mocap, fcu-sim and fcc running with --lockstep?")
-                self._cond.release()
-                try:
-                    self.check()
-                finally:
-                    self._cond.acquire()
-                self._cond.wait(0.1)
-
-    # ---- ArenaLink ----------------------------------------------------------------------
-    def now(self) -> float:
-        return self.t if not self.released else self.node.clock.now()
+    def _checked_wait(self) -> None:
+        """Wait on the condition for news (lock held), with the launcher's watch."""
+        self._cond.release()
+        try:
+            self.check()
+        finally:
+            self._cond.acquire()
+        self._cond.wait(0.1)
 
     def check(self) -> None:
         try:
@@ -139,56 +144,99 @@ class LockstepLink(ZenohLink):
             self.release()
             raise
 
-    def command(self, cmd) -> None:
-        """Send ``cmd``; the next grant tells the FCC how many to wait for."""
-        if not self.released:
-            self.sent[self.node.vehicle] += 1
-        self.node.command(cmd)
+    def wait_ready(self, timeout: float) -> None:
+        """Until every vehicle's fcu-sim, FCC and cameras have said they are there."""
+        end = time.monotonic() + timeout
+        with self._cond:
+            while True:
+                missing = [k for node in self.nodes.values() for k in self._keys(node)
+                           if k not in self._marks]
+                if not missing:
+                    return
+                if time.monotonic() > end:
+                    raise ArenaLostError(_who(missing[0]), "lockstep: no word from "
+                                         f"{', '.join(missing)} within {timeout:g} s: are gcs "
+                                         "mocap, fcu-sim and fcc running with --lockstep?")
+                self._checked_wait()
 
     def release(self) -> None:
         """End lockstep: every process runs free at its ``--speed`` from now on."""
-        if not self.released:
+        with self._cond:
+            if self.released:
+                return
             self.released = True
             self.seq += 1
             self._put(ls.Grant(self.t, self.seq, release=True, n=dict(self.sent)))
-            self.node.heartbeat = True
+            for node in self.nodes.values():
+                node.heartbeat = True
+            self._cond.notify_all()
 
-    def advance(self, seconds: float) -> None:
+    def command(self, node: GcsNode, cmd) -> None:
+        with self._cond:
+            if not self.released:
+                self.sent[node.vehicle] += 1
+        node.command(cmd)
+
+    # ---- advancing ----------------------------------------------------------------------
+    def join(self, who: int) -> None:
+        with self._cond:
+            self.wants[who] = self.t
+
+    def leave(self, who: int) -> None:
+        """A runner is done: the others no longer wait for it."""
+        with self._cond:
+            self.wants.pop(who, None)
+            self._cond.notify_all()
+
+    def advance_to(self, who: int, target: float) -> None:
+        """Until the arena has reached ``target`` (it stops earlier for other runners)."""
+        with self._cond:
+            self.wants[who] = target
+            self._cond.notify_all()
+            while self.t < target - self.dt / 2 and not self.released:
+                if self._driving:
+                    self._cond.wait(0.1)
+                    continue
+                self._driving = True
+                try:
+                    step = round((self.t + self.max_step) / self.dt) * self.dt \
+                        if math.isfinite(self.max_step) else math.inf
+                    self._reach(min(min(self.wants.values()), step))
+                finally:
+                    self._driving = False
+                    self._cond.notify_all()
         if self.released:
-            super().advance(seconds)
-            return
-        if seconds <= 0:
-            return
-        target = round((self.t + seconds) / self.dt) * self.dt
-        if target <= self.t:
+            raise ArenaLostError("arena", "lockstep released")
+
+    def _reach(self, horizon: float) -> None:
+        """Grant ``horizon`` and wait until the arena is there (lock held)."""
+        if horizon <= self.t + self.dt / 2:
+            self._cond.wait(0.05)  # another runner has not asked yet
             return
         self.seq += 1
-        self._put(ls.Grant(target, self.seq, n=dict(self.sent)))
-        w0 = time.monotonic()
-        progress, seen = w0, dict(self._marks)
-        with self._cond:
-            while True:
-                late = self._behind(target)
-                if not late:
-                    break
-                now = time.monotonic()
-                if self._marks != seen:
-                    progress, seen = now, dict(self._marks)
-                if now - progress > WAIT_WALL:
-                    self.release()
-                    raise ArenaLostError(_who(late[0]), f"lockstep: {late[0]} stopped at "
-                                         f"{self._marks.get(late[0], -math.inf):.3f} s (sim), "
-                                         f"{target:.3f} s granted, nothing for "
-                                         f"{WAIT_WALL:g} s of wall time")
+        self._put(ls.Grant(horizon, self.seq, n=dict(self.sent)))
+        progress, seen = time.monotonic(), dict(self._marks)
+        while True:
+            late = self._behind(horizon)
+            if not late:
+                break
+            now = time.monotonic()
+            if self._marks != seen:
+                progress, seen = now, dict(self._marks)
+            if now - progress > WAIT_WALL:
                 self._cond.release()
                 try:
-                    self.check()
+                    self.release()
                 finally:
                     self._cond.acquire()
-                self._cond.wait(0.1)
-        self.t = target
-        self.grant_wall_total += time.monotonic() - w0
-        self.granted_total += seconds
+                raise ArenaLostError(_who(late[0]), f"lockstep: {late[0]} stopped at "
+                                     f"{self._marks.get(late[0], -math.inf):.3f} s (sim), "
+                                     f"{horizon:.3f} s granted, nothing for {WAIT_WALL:g} s "
+                                     "of wall time")
+            self._checked_wait()
+        self.t = horizon
+        for fn in self.on_reached:
+            fn(horizon)
 
     def close(self) -> None:
         self._stop.set()
@@ -196,14 +244,63 @@ class LockstepLink(ZenohLink):
             s.undeclare()
 
 
+class LockstepLink(ZenohLink):
+    """One vehicle's :class:`ArenaLink` on an :class:`ArenaClock` (see the module
+    docstring)."""
+
+    def __init__(self, node: GcsNode, clock: ArenaClock, watch=None):
+        super().__init__(node, watch=watch)
+        self.clock = clock
+        clock.join(id(self))
+
+    def now(self) -> float:
+        return self.clock.t if not self.clock.released else self.node.clock.now()
+
+    @property
+    def released(self) -> bool:
+        return self.clock.released
+
+    def check(self) -> None:
+        self.clock.check()
+
+    def command(self, cmd) -> None:
+        """Send ``cmd``; the next grant tells the FCC how many to wait for."""
+        self.clock.command(self.node, cmd)
+
+    def advance(self, seconds: float) -> None:
+        if self.released:
+            super().advance(seconds)
+            return
+        if seconds > 0:
+            dt = self.clock.dt
+            self.clock.advance_to(id(self), round((self.now() + seconds) / dt) * dt)
+
+    def leave(self) -> None:
+        self.clock.leave(id(self))
+
+    def _delivered(self) -> float:
+        """Capture times up to this were delivered before the horizon (the emulator's rule:
+        a frame is due ``latency`` after its capture); the cameras may be a tick ahead."""
+        last_tick = ls.io_time(math.ceil(self.clock.t / ls.IO_PERIOD - 1e-9) - 1)
+        return last_tick - self.node.arena.mocap.latency + 1e-12
+
+    def frames_since(self, t0: float):
+        t, p = super().frames_since(t0)
+        if self.released:
+            return t, p
+        keep = t <= self._delivered()
+        return t[keep], p[keep]
+
+    def health_data(self, t0: float, t1: float):
+        sp, mc, modes = super().health_data(t0, t1)
+        if not self.released:
+            cut = self._delivered()
+            mc = [c for c in mc if c <= cut]
+        return sp, mc, modes
+
+
 def _who(key: str) -> str:
     return "fcu_sim" if key.endswith("/fcu") else "fcc" if key.endswith("/fcc") else "mocap"
 
 
-def _log():
-    import logging
-
-    return logging.getLogger("gcs")
-
-
-__all__ = ["LockstepLink", "WAIT_WALL"]
+__all__ = ["ArenaClock", "LockstepLink", "WAIT_WALL", "physics_dt"]

@@ -93,6 +93,7 @@ class Mission:
     takeoff_altitude: float
     log_dir: str
     seed: int
+    start: tuple[float, float] = (0.0, 0.0)  # where the vehicle stands at t = 0 (N, E)
 
 
 def _trajectory(s: Section, base: Path) -> Trajectory:
@@ -290,6 +291,7 @@ def load_mission(path: str | Path) -> Mission:
     with s.collect():
         learning = parse_learning(s.section("learning"))
     between = s.text("between_iterations", "hover", choices=BETWEEN)
+    start = s.vector("start", 2, (0.0, 0.0))
     rf = parse_run_fields(s, trajectory.altitude if trajectory else 2.0)
     s.finish()
     if trajectory is not None and learning is not None:
@@ -298,7 +300,12 @@ def load_mission(path: str | Path) -> Mission:
     raise_all(s.source, errors)
     mission = Mission(name, str(path), vehicle, profile, arena, trajectory, controller,
                       learning, rf.settle_tolerance, rf.settle_hold, rf.settle_timeout, between,
-                      rf.speed_limit, rf.margin, rf.takeoff_altitude, rf.log_dir, rf.seed)
+                      rf.speed_limit, rf.margin, rf.takeoff_altitude, rf.log_dir, rf.seed,
+                      (float(start[0]), float(start[1])))
+    if arena is not None and not arena.contains((*start, -1.0), rf.margin):
+        raise ConfigError(s.source, "start", f"= {list(start)} is outside the arena "
+                          f"{arena.name!r} (north {list(arena.north)}, east {list(arena.east)}, "
+                          f"margin {rf.margin:g} m)")
     _check_safety(mission, s)
     return mission
 

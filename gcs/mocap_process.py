@@ -38,12 +38,16 @@ class MocapNode:
                  vehicles: list[str] | None = None, lockstep: bool = False):
         self.arena = arena
         self.listen = listen
-        bodies = {b: v for b, v in arena.bodies.items() if vehicles is None or v in vehicles}
+        order = list(arena.bodies.values()) if vehicles is None else list(vehicles)
+        bodies = {b: v for v in order for b, w in arena.bodies.items() if w == v}
+        # body i draws from seed + i in the order given (a fleet's order)
         self.emulators = {b: MocapEmulator(arena.mocap, [b], seed=seed + i)
                           for i, b in enumerate(bodies)}
         self.vehicle_of = bodies
         self.lockstep = lockstep  # after each truth sample, a done mark (learnfly.lockstep)
         self.truth_seen = False
+        # lockstep: one tick ahead when no frame due at t + tick needs the truth at t + tick
+        self.ahead = lockstep and arena.mocap.latency >= ls.IO_PERIOD + 1e-9
         self.published = 0
         self.poses = dict.fromkeys(bodies, 0)  # poses published per body (lockstep counts)
         self.truth_wall = time.monotonic()  # wall time of the newest truth sample
@@ -65,6 +69,17 @@ class MocapNode:
         pub = self.pubs[body]
         mark = self.marks[body]
 
+        def publish(t: float) -> None:
+            with self._lock:
+                frames = emu.poll(t)
+            for f in frames:
+                pub.put(msg.encode_mocap(f.capture_time, f.position, f.quaternion,
+                                         f.tracking_valid))
+                self.published += 1
+                self.poses[body] += 1
+            if self.lockstep:
+                mark.put(ls.encode_mark(t, poses=self.poses[body]))
+
         def on_truth(sample) -> None:
             m = msg.receive(sample, msg.decode_truth, f"truth ({body})", log)
             if m is None:
@@ -74,15 +89,14 @@ class MocapNode:
             with self._lock:
                 emu.on_truth(body, TruthSample(t, np.array(m["position"]),
                                                np.array(m["quaternion"])))
-                frames = emu.poll(t)
-            for f in frames:
-                pub.put(msg.encode_mocap(f.capture_time, f.position, f.quaternion,
-                                         f.tracking_valid))
-                self.published += 1
-                self.poses[body] += 1
+            if not self.ahead or not self.truth_seen:
+                publish(t)
+            if self.ahead:
+                # the frames due at the next tick were all exposed before this truth (the
+                # camera latency is longer than a tick): publish them now, off the
+                # critical path of the next tick
+                publish(t + ls.IO_PERIOD)
             self.truth_seen = True
-            if self.lockstep:
-                mark.put(ls.encode_mark(t, poses=self.poses[body]))
         return on_truth
 
     def announce(self) -> None:

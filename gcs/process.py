@@ -58,6 +58,7 @@ class GcsNode:
         self.status_time = -math.inf
         self.status_wall = math.inf  # wall time of the newest status (inf: none yet)
         self.truth_flags = 0  # the newest truth's flags (bit 0: on the ground)
+        self.truth_position = np.full(3, np.nan)  # the newest truth's position (NED m)
         self.setpoint_times: deque = deque(maxlen=100_000)  # sim t of the FCC's set-points
         self.modes: deque = deque(maxlen=100_000)  # (t, fcu_mode, in_air) of each status
         self.truth_count = 0
@@ -108,12 +109,19 @@ class GcsNode:
 
     # ---- callbacks ------------------------------------------------------------------
     def _on_truth(self, sample) -> None:
+        try:
+            self._truth(sample)
+        finally:
+            self._count("truth")
+
+    def _truth(self, sample) -> None:
         m = msg.receive(sample, msg.decode_truth, "truth", log, now=self.clock.window_refs)
         if m is None:
             return
         t = m["t"]
         self.clock.observe(t)
         self.truth_flags = int(m["flags"])
+        self.truth_position = np.array(m["position"], dtype=float)
         self.truth_count += 1
         if self.log is not None:
             with self._lock:
@@ -181,6 +189,12 @@ class GcsNode:
                 self.log.log_setpoint(self.vehicle, rec)
 
     def _on_telemetry(self, sample) -> None:
+        try:
+            self._telemetry(sample)
+        finally:
+            self._count("telemetry")
+
+    def _telemetry(self, sample) -> None:
         """fcu-sim's telemetry digest (50 Hz JSON); absent publishers are fine."""
         m = msg.receive(sample, msg.decode_json, "telemetry", log, now=self.clock.window_refs)
         if m is None or not isinstance(m.get("t"), int | float):

@@ -75,12 +75,13 @@ class Session:
 
     @contextmanager
     def arena(self, vehicle: str, profile: str | None, arena: Arena, seed: int, flog=None,
-              sub: str | None = None):
+              sub: str | None = None, start: tuple[float, float] = (0.0, 0.0)):
         """An arena link for ``vehicle`` (torn down on leaving); process logs in the run
         directory, or its ``sub`` folder."""
         run_dir = self.run_dir / sub if sub else self.run_dir
         with open_link(vehicle, profile, arena, seed, self.link,
-                       self.flog if flog is None else flog, run_dir, self.progress) as link:
+                       self.flog if flog is None else flog, run_dir, self.progress,
+                       start=start) as link:
             yield link
 
 
@@ -119,7 +120,7 @@ def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
         print(f"gcs fly: {m.name} ({m.learning.algorithm}, {m.learning.iterations} trials) on "
               f"{m.vehicle}; run directory {s.run_dir}")
         s.record_provenance(m.source, [(m.vehicle, m.profile)], seed=seed)
-        with s.arena(m.vehicle, m.profile, m.arena, seed) as arena_link:
+        with s.arena(m.vehicle, m.profile, m.arena, seed, start=m.start) as arena_link:
             runner = MissionRunner(m, arena_link, flightlog=s.flog)
             try:
                 result = runner.run()

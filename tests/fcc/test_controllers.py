@@ -63,8 +63,12 @@ def test_estimate_loss_falls_back_to_px4_hold():
 
 def test_unknown_controller_is_refused():
     a = InProcessArena("antx", seed=4)
+    a.command(cmds.SelectController(name="pid"))
+    a.run(0.01)  # the FCC takes the command at its next tick
+    assert len(a.refused) == 1 and "controller 'pid': must be one of" in a.refused[0][1]
+    assert a.fcc.rejected_commands == 1 and a.fcc.controller.name == "px4"
     with pytest.raises(CommandError, match="controller 'pid': must be one of"):
-        a.command(cmds.SelectController(name="pid"))
+        a.fcc.on_command(a.sim.t, cmds.SelectController(name="pid"))
 
 
 def test_silc_learns_the_eight_on_the_l1_loop():

@@ -39,4 +39,4 @@ def test_long_dropout_lands():
     a = _hovering(Occlusion("antx", start=14.0, duration=30.0))
     assert a.run_until(lambda s: s.sim.nav_state == NavState.DESCEND, 3.0)  # NOAID 1 s
     assert a.run_until(lambda s: s.sim.landed_state == LandedState.ON_GROUND, 20.0)
-    assert any("no local position" in m for _, m in a.sim.commander.messages)
+    assert any("no local position" in m for _, m in a.texts)  # the FCU's STATUSTEXT

@@ -1,10 +1,12 @@
 """The in-process arena refuses exactly what fcu-sim's MAVLink endpoint refuses.
 
-Each FCC action is encoded as the MAVLink message MAVSDK sends for it
-(:mod:`fcc.mavlink_encoding`); that message, packed and parsed by pymavlink, goes to a real
-:class:`fcu_sim.mavlink.endpoint.Endpoint`, and the action itself to the in-process
-executor. Both must refuse the same actions for the same reason (and accept the rest); in
-a flight, a refused set-point is counted and not flown: the vehicle holds.
+Each FCC action is encoded by hand as the MAVLink message MAVSDK sends for it
+(:mod:`fcc.mavlink_encoding`), packed and parsed by pymavlink, and handed to a real
+:class:`fcu_sim.mavlink.endpoint.Endpoint`; the same action also goes the in-process
+arena's (and lockstep FCC's) way, :class:`fcc.mavlink_fcu.MavlinkFcu` through
+:class:`gcs.inprocess.MavlinkWire`. Both must refuse the same actions for the same reason
+(and accept the rest); in a flight, a refused set-point is counted and not flown: the
+vehicle holds.
 """
 
 import math
@@ -15,9 +17,10 @@ from pymavlink.dialects.v20 import common as mav
 
 from fcc import actions as act
 from fcc import mavlink_encoding as enc
+from fcc.mavlink_fcu import MavlinkFcu
 from fcu_sim.harness import Simulation
 from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
-from gcs.inprocess import InProcessArena, InProcessExecutor
+from gcs.inprocess import InProcessArena, MavlinkWire
 from learnfly import commands as cmds
 from learnfly.px4 import NavState
 
@@ -72,19 +75,24 @@ def _wire(action) -> object:
     return _MAV.decode(bytearray(msg.pack(_MAV)))
 
 
-def _endpoint_verdict(action) -> tuple[bool, str]:
+def _verdict(messages) -> tuple[bool, str]:
     sim = Simulation.create("antx", seed=0)
     ep = Endpoint(sim, EndpointConfig(vision="mavlink"), {"api": "onboard"})
-    ep.handle(_wire(action), "api", 0.0, 0.0)
+    for m in messages:
+        ep.handle(m, "api", 0.0, 0.0)
     refused = sum(n for k, n in ep.counters.items() if k.endswith("_refused"))
     texts = [text for _, text in sim.commander.messages if "refused" in text]
     return refused == 0, texts[-1].split("so far): ", 1)[1] if texts else ""
 
 
+def _endpoint_verdict(action) -> tuple[bool, str]:
+    return _verdict([_wire(action)])
+
+
 def _inprocess_verdict(action) -> tuple[bool, str]:
-    ex = InProcessExecutor(Simulation.create("antx", seed=0))
-    ex.execute(action)
-    return sum(ex.refused.values()) == 0, ex.refusals[-1][2] if ex.refusals else ""
+    fcu = MavlinkFcu()
+    fcu.execute(action, 0.0)
+    return _verdict(MavlinkWire(1, 191).through(fcu.take()))
 
 
 @pytest.mark.parametrize("name", list(BAD))
@@ -128,8 +136,6 @@ def test_a_refused_setpoint_in_flight_is_counted_and_the_vehicle_holds():
         a.run(0.01)
         worst = max(worst, float(np.linalg.norm(a.truth.position - HOVER)))
         assert abs(a.sim.commander.offboard_sp.position[0]) < 1.0  # never flown
-    print(f"refused in flight: {list(a.executor.refusals)}; worst deviation "
-          f"{100 * worst:.1f} cm")
-    assert injected and a.executor.refused["Set-point"] == 1
-    assert "position field 0 = 100000 is out of range" in a.executor.refusals[-1][2]
+    print(f"refused in flight: {a.refusals()}; worst deviation {100 * worst:.1f} cm")
+    assert injected and a.refusals() == {"Set-point_refused": 1}
     assert a.sim.nav_state == NavState.OFFBOARD and worst < 0.05

@@ -49,4 +49,6 @@ def test_land_between_trials_lands_rearms_and_still_learns():
 def test_hover_between_trials_lands_once():
     result, touchdowns, arms = _fly("hover")
     assert len(touchdowns) == 1 and len(arms) == 1
-    assert np.allclose(np.round(100 * np.array(result.e_pos), 2), [81.23, 13.63, 4.58])
+    # pinned: the in-process arena is deterministic (through fcu-sim's MAVLink endpoint
+    # since the lockstep change; 81.23 / 13.63 / 4.58 cm before it)
+    assert np.allclose(np.round(100 * np.array(result.e_pos), 2), [81.34, 13.61, 4.60])
