@@ -207,8 +207,7 @@ def fly_fleet(path: str, link_opts, seed: int | None = None, out: str | None = N
         clock.max_step = CHECK_PERIOD
         try:
             clock.wait_ready(link_opts.wait)
-            for link in links.values():
-                link.advance(1.0)  # every runner asks for 1 s: one grant
+            clock.advance_all(1.0)  # as the in-process arena: mocap flows, the EKF converges
         except ArenaLostError as exc:
             print(f"gcs fleet: arena lost: {exc}", file=sys.stderr)
             return 1

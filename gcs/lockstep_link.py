@@ -188,6 +188,13 @@ class ArenaClock:
             self.wants.pop(who, None)
             self._cond.notify_all()
 
+    def advance_all(self, target: float) -> None:
+        """Every runner at ``target`` (before the runners start: the arena's first second)."""
+        with self._cond:
+            for who in self.wants:
+                self.wants[who] = target
+        self.advance_to(next(iter(self.wants)), target)
+
     def advance_to(self, who: int, target: float) -> None:
         """Until the arena has reached ``target`` (it stops earlier for other runners)."""
         with self._cond:
