@@ -13,7 +13,9 @@ times and the FCU's own telemetry stamps (ATTITUDE / ATTITUDE_QUATERNION ``time_
 plus the wall time since, times ``--speed``. With both, a mocap dropout does not stop the
 clock, the set-point stream or the GCS watchdog.
 
-MAVSDK covers everything the FCC needs; pymavlink is not used.
+MAVSDK covers everything the FCC needs on wall time. With ``--lockstep`` the shell is
+:class:`fcc.lockstep_shell.LockstepFcc` instead: plain MAVLink (pymavlink) with the messages
+MAVSDK would send, one core step per fcu-sim tick (docs/contracts.md, "Lockstep").
 """
 
 from __future__ import annotations

@@ -81,6 +81,7 @@ class FcuSimProcess:
         self.zenoh: ZenohOut | None = None
         self.sysid = options.sysid(args)
         self.lockstep: LockstepClock | None = None
+        self.pacer: Pacer | None = None
         self.name = options.vehicle_name(args)
 
     # ---- set-up -----------------------------------------------------------------------
@@ -187,13 +188,21 @@ class FcuSimProcess:
 
     def _telemetry_tick(self, sim, t: float) -> None:
         if self.zenoh.telemetry_ready:
-            self.zenoh.publish_telemetry(t, digest(sim.autopilot))
+            self.zenoh.publish_telemetry(t, digest(sim.autopilot) | self._pacing())
+
+    def _pacing(self) -> dict:
+        """What trial health needs of this process (free-running): the pacing slips so far
+        and the p99 of the last 100 capture -> fusion latencies of external vision."""
+        lat = list(self.endpoint.vision_latency)[-100:]
+        p99 = sorted(lat)[min(len(lat) - 1, int(0.99 * len(lat)))] if lat else None
+        return {"pacing_slips": self.pacer.slips if self.pacer is not None else 0,
+                "fusion_latency_p99": p99}
 
     # ---- real-time loop -----------------------------------------------------------------
     def run(self) -> int:
         a = self.args
         sim = self.sim
-        pacer = Pacer(a.speed)
+        pacer = self.pacer = Pacer(a.speed)
         wall_start, cpu_start = time.monotonic(), time.process_time()
         pacer.start(wall_start, sim.t)
         sim_start = sim.t

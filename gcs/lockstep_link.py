@@ -299,11 +299,11 @@ class LockstepLink(ZenohLink):
         return t[keep], p[keep]
 
     def health_data(self, t0: float, t1: float):
-        sp, mc, modes = super().health_data(t0, t1)
+        sp, mc, modes, pacing = super().health_data(t0, t1)
         if not self.released:
             cut = self._delivered()
             mc = [c for c in mc if c <= cut]
-        return sp, mc, modes
+        return sp, mc, modes, pacing
 
 
 def _who(key: str) -> str:

@@ -60,6 +60,8 @@ class GcsNode:
         self.truth_flags = 0  # the newest truth's flags (bit 0: on the ground)
         self.truth_position = np.full(3, np.nan)  # the newest truth's position (NED m)
         self.setpoint_times: deque = deque(maxlen=100_000)  # sim t of the FCC's set-points
+        # (t, pacing slips, fusion latency p99 [s] or None) of fcu-sim's telemetry
+        self.pacing: deque = deque(maxlen=100_000)
         self.modes: deque = deque(maxlen=100_000)  # (t, fcu_mode, in_air) of each status
         self.truth_count = 0
         self.telemetry_count = 0
@@ -200,6 +202,10 @@ class GcsNode:
         if m is None or not isinstance(m.get("t"), int | float):
             return
         self.telemetry_count += 1
+        slips, p99 = m.get("pacing_slips"), m.get("fusion_latency_p99")
+        if isinstance(slips, int) and (p99 is None or isinstance(p99, int | float)):
+            with self._lock:
+                self.pacing.append((float(m["t"]), slips, p99))
         if self.log is not None:
             data = {k: v for k, v in m.items() if k not in ("t", "v")}
             with self._lock:
@@ -286,13 +292,15 @@ class ZenohLink:
                 np.array([f.position for f in sel]).reshape(-1, 3))
 
     def health_data(self, t0: float, t1: float):
-        """(set-point times, mocap capture times, (t, mode, in_air) status samples) in
-        [t0, t1], as the GCS received them."""
+        """(set-point times, mocap capture times, (t, mode, in_air) status samples, (t,
+        pacing slips, fusion latency p99) telemetry samples) in [t0, t1], as the GCS received
+        them."""
         with self.node._lock:
             sp = [t for t in self.node.setpoint_times if t0 <= t <= t1]
             mc = [f.capture_time for f in self.node.frames if t0 <= f.capture_time <= t1]
             modes = [m for m in self.node.modes if t0 <= m[0] <= t1]
-        return sp, mc, modes
+            pacing = [p for p in self.node.pacing if t0 <= p[0] <= t1]
+        return sp, mc, modes, pacing
 
     def _status(self, key: str, default=None):
         return self.node.status.get(key, default)

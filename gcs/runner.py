@@ -395,4 +395,6 @@ def iteration_record(m: Mission, model: LiftedModel, trial: Trial, U_next: np.nd
         markov=np.asarray(model.markov), params=learning_params(m), t_start=trial.t_start,
         U_j=trial.U, Y_j=trial.Y, Y_d=trial.Y_d, e_pos=trial.e_pos,
         U_next=np.asarray(U_next), update_seconds=trial.update_seconds, last=bool(last),
-        tags=dict(tags or {}))
+        tags=dict(tags or {}) | ({} if trial.health is None else
+                                 {"health": trial.health.summary()[:256],
+                                  "valid": trial.health.valid}))

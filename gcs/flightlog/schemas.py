@@ -129,6 +129,10 @@ TELEMETRY = _obj("learnfly.FcuTelemetry", {
     "landed": {"type": "boolean", "description": "landed_state is ON_GROUND"},
     "landed_state": {"type": ["string", "null"], "enum": [s.name for s in LandedState] + [None],
                      "description": "MAV_LANDED_STATE (learnfly.px4.LandedState name)"},
+    "pacing_slips": {"type": "integer", "minimum": 0,
+                     "description": "fcu-sim: times its real-time pacing gave up so far"},
+    "fusion_latency_p99": _null(_NUM, "fcu-sim: p99 of the last 100 mocap capture -> fusion "
+                                "latencies, s"),
 }, ["t", "position", "velocity", "quaternion", "q_sp", "thrust_sp", "rates_sp", "mode",
     "armed", "landed", "landed_state"],
     description="the fcu_sim's estimate and set-points, as published on Zenoh")
@@ -204,6 +208,9 @@ ITERATION = _obj("learnfly.Iteration", {
     "controller": {"type": "string", "description": "position controller (transfer)"},
     "map": {"type": "object", "additionalProperties": True,
             "description": "transfer map of the case (num, den, norm, ...)"},
+    "valid": {"type": "boolean", "description": "trial health's verdict (gcs.trial_health)"},
+    "health": {"type": "string", "maxLength": 256,
+               "description": "trial health's summary: gaps, OFFBOARD, pacing, latency"},
 }, ["t", "j", "phase"],
     description="learnfly.records.IterationRecord; at phase stop everything gcs learn "
     "needs to redo the update")

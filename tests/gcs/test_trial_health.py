@@ -36,6 +36,23 @@ def test_gaps_and_modes_decide_validity():
     assert blind.valid and math.isnan(blind.setpoint_gap) and blind.offboard is None
 
 
+def test_pacing_slips_and_fusion_latency_decide_validity():
+    sp = np.arange(0.0, 6.01, 0.05)
+    mc = np.arange(0.0, 6.01, 0.01)
+    air = [(t, "OFFBOARD", True) for t in np.arange(0.0, 6.01, 0.05)]
+    calm = [(t, 3, 0.012) for t in np.arange(0.0, 6.01, 0.02)]  # 3 slips before the table
+    ok = assess(0.0, 6.0, 0.05, sp, mc, air, calm)
+    assert ok.valid and ok.slips == 0 and ok.fusion_p99 == pytest.approx(0.012)
+    assert "pacing slips 0, p99 fusion latency 12 ms" in ok.summary()
+    slipped = [(t, 3 if t < 3.0 else 4, 0.012) for t, _, _ in calm]
+    assert assess(0.0, 6.0, 0.05, sp, mc, air, slipped).reasons == \
+        ("fcu-sim's pacing slipped 1 times (the host could not keep --speed)",)
+    late = [(t, 3, 0.08 if 2.0 < t < 2.5 else 0.012) for t, _, _ in calm]
+    assert assess(0.0, 6.0, 0.05, sp, mc, air, late).reasons == \
+        ("p99 fusion latency 80 ms > 50 ms",)
+    assert assess(0.0, 6.0, 0.05, sp, mc, air, []).slips is None  # not observed
+
+
 class GappyLink(InProcessLink):
     """The in-process link, but the GCS 'misses' the set-points of a 0.3 s window in the
     first ``bad`` trials it judges (the corrupted trial of a starved host)."""
