@@ -26,7 +26,7 @@ import sys
 log = logging.getLogger("gcs")
 
 
-def _link(args: argparse.Namespace, default: str = "attach"):
+def _link(args: argparse.Namespace, default: str = "attach", lockstep_default: bool = True):
     from gcs.links import LinkOptions
 
     kind = "spawn" if getattr(args, "spawn", False) else \
@@ -36,16 +36,16 @@ def _link(args: argparse.Namespace, default: str = "attach"):
                        zenoh_port=getattr(args, "zenoh_port", 7447),
                        api_port=getattr(args, "api_port", None),
                        fcu_extra=tuple(getattr(args, "fcu_arg", ())),
-                       lockstep=kind != "inprocess" and _lockstep(args, kind))
+                       lockstep=kind != "inprocess" and _lockstep(args, kind, lockstep_default))
 
 
 LOCKSTEP_BY_DEFAULT = ("spawn",)  # link kinds that run in lockstep unless --free-run
 
 
-def _lockstep(args: argparse.Namespace, kind: str) -> bool:
+def _lockstep(args: argparse.Namespace, kind: str, by_default: bool = True) -> bool:
     if getattr(args, "lockstep", False):
         return True
-    return kind in LOCKSTEP_BY_DEFAULT and not getattr(args, "free_run", False)
+    return by_default and kind in LOCKSTEP_BY_DEFAULT and not getattr(args, "free_run", False)
 
 
 def _fly(args: argparse.Namespace) -> int:
@@ -63,7 +63,9 @@ def _fleet(args: argparse.Namespace) -> int:
 def _up(args: argparse.Namespace) -> int:
     from gcs import session
 
-    return session.up(args.vehicle, args.profile, args.arena, _link(args, "spawn"), args.seed)
+    # by hand, QGroundControl and MAVProxy expect real time: free-running unless --lockstep
+    return session.up(args.vehicle, args.profile, args.arena,
+                      _link(args, "spawn", lockstep_default=False), args.seed)
 
 
 def _mocap(args: argparse.Namespace) -> int:
@@ -153,13 +155,16 @@ def build_parser() -> argparse.ArgumentParser:
     _link_arguments(fly, "fly every core in this process (no transports)")
     fly.set_defaults(fn=_fly)
     up = sub.add_parser("up", help="start fcu-sim, fcc and the GCS node for manual flights")
-    up.add_argument("--vehicle", default="antx")
-    up.add_argument("--profile", default=None)
-    up.add_argument("--arena", default="flyart")
-    up.add_argument("--speed", type=float, default=1.0)
-    up.add_argument("--seed", type=int, default=0)
-    up.add_argument("--instance", type=int, default=0)
-    up.add_argument("--zenoh-port", type=int, default=7447)
+    up.add_argument("--vehicle", default="antx", help="vehicle file (learnfly/vehicles)")
+    up.add_argument("--profile", default=None, help="profile of the vehicle file")
+    up.add_argument("--arena", default="flyart", help="arena file (gcs/arenas) or path")
+    up.add_argument("--speed", type=float, default=1.0, help="sim time / wall time")
+    _clock_arguments(up)
+    up.add_argument("--seed", type=int, default=0, help="seed of every noise source")
+    up.add_argument("--instance", type=int, default=0, help="fcu-sim instance (ports, "
+                    "system id 1 + instance)")
+    up.add_argument("--zenoh-port", type=int, default=7447,
+                    help="the hub (gcs mocap) listens on tcp/127.0.0.1:PORT")
     up.add_argument("--api-port", type=int, default=None, metavar="PORT",
                     help="the MAVLink API link's UDP port (default 14540 + instance)")
     up.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",

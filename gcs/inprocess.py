@@ -31,6 +31,7 @@ from fcc.mavlink_fcu import MavlinkFcu
 from fcu_sim.geofence import Geofence as FcuGeofence
 from fcu_sim.harness import Simulation
 from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
+from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from fcu_sim.telemetry_digest import digest
 from fcu_sim.vehicle import start_state
 from gcs.arena import Arena, load_arena
@@ -94,7 +95,9 @@ class InProcessArena:
         self.sim = Simulation.create(vehicle, profile, seed=seed, x0=start_state(*start))
         self.sim.commander.geofence = FcuGeofence.arena()  # as fcu-sim by default
         self.sim.params.set("GF_ACTION", 2, source="fcu-sim arena default")
-        self.endpoint = Endpoint(self.sim, EndpointConfig(sysid=sysid, vision="mavlink"),
+        origin = GeodeticOrigin(self.arena.lat_deg, self.arena.lon_deg, self.arena.alt_m)
+        self.endpoint = Endpoint(self.sim, EndpointConfig(sysid=sysid, origin=origin,
+                                                          vision="mavlink"),
                                  {"api": "onboard"})
         self.fcu = MavlinkFcu(sysid, 1)
         self._up = MavlinkWire(FCC_SYSID, FCC_COMPID)  # FCC -> FCU

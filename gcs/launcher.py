@@ -83,11 +83,13 @@ class Launcher:
                                   self.zenoh, *tracked, "--seed", str(self.seed + 1), *ls,
                                   *self._parent])
         api = self.api_port if self.api_port is not None else 14540 + self.instance
+        geo = load_arena(self.arena)  # fcu-sim's geodetic origin: the arena file's
         fcu = ["fcu_sim", "--vehicle", self.vehicle, "--instance", str(self.instance),
                "--api-port", str(api),
                "--speed", f"{self.speed:g}", "--seed", str(self.seed), "--vision", "mavlink",
                "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle",
                "--name", self.vehicle, f"--start={self.start_at[0]:g},{self.start_at[1]:g}",
+               f"--origin={geo.lat_deg!r},{geo.lon_deg!r},{geo.alt_m!r}",
                *ls, *self._parent, *self.fcu_extra]
         if self.profile:
             fcu += ["--profile", self.profile]

@@ -31,7 +31,7 @@ from learnfly.vehicle import load_description
 WAIT_WALL = 2 * ls.SILENT_WALL + 5.0  # s of wall without progress: a participant is gone
 # s of sim time: the longest grant, so that the log (flushed every 0.2 s of sim time) and
 # the GCS never run more than this behind the arena (a killed GCS loses at most this)
-MAX_STEP = 0.2
+MAX_STEP = 0.1
 log = logging.getLogger("gcs")
 
 

@@ -261,16 +261,26 @@ def up(vehicle: str, profile: str | None, arena_name: str, link: LinkOptions,
             node = arena_link.node
             print(f"gcs up: {vehicle} in {arena.name}; logs and MCAP in {s.run_dir}. MAVLink "
                   f"GCS link on udp 14550 (QGroundControl, MAVProxy). Ctrl-C stops.")
+            lockstep = getattr(arena_link, "clock", None) is not None
+            next_line = 0.0
             try:
                 while True:
                     arena_link.launcher.check()
-                    t = node.clock.now()
+                    if lockstep:  # paced: 0.1 s of wall at a time, --speed x as much sim time
+                        w0 = time.monotonic()
+                        arena_link.advance(0.1 * link.speed)
+                        time.sleep(max(0.0, 0.1 - (time.monotonic() - w0)))
+                        if time.monotonic() < next_line:
+                            continue
+                        next_line = time.monotonic() + 1.0
+                    t = arena_link.now()
                     if math.isfinite(t):
                         st = node.status
                         print(f"\r[{t:8.2f} s] {st.get('fcu_mode', '?'):10s} "
                               f"armed={st.get('armed')} in_air={st.get('in_air')} "
                               f"fcc={st.get('state')}", end="", flush=True)
-                    time.sleep(1.0)
+                    if not lockstep:
+                        time.sleep(1.0)
             except KeyboardInterrupt:
                 print("\ngcs up: stopping")
             except ArenaLostError as exc:
