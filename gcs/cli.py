@@ -1,8 +1,9 @@
 """``gcs`` -- the ground station's command line.
 
     gcs fly MISSION.yaml [--spawn | --inprocess] [--speed K] [--seed S] [--out DIR]
+            [--live [PORT]]                             # and a live Foxglove view
     gcs transfer MISSION.yaml [--inprocess | --spawn] [--speed K] [--seed S] [--out DIR]
-    gcs up --vehicle antx [--speed K] [--seed S]        # start the arena, fly by hand
+    gcs up --vehicle antx [--speed K] [--seed S] [--live [PORT]]  # the arena, by hand
     gcs mocap [--arena flyart] [--listen tcp/127.0.0.1:7447]   # the cameras + Zenoh hub
     gcs learn RUN.mcap                                  # redo the learning from the log
     gcs review RUN.mcap                                 # Table 9.4, plots, report.md
@@ -40,13 +41,15 @@ def _link(args: argparse.Namespace, default: str = "attach"):
 def _fly(args: argparse.Namespace) -> int:
     from gcs import session
 
-    return session.fly(args.mission, _link(args), seed=args.seed, out=args.out)
+    return session.fly(args.mission, _link(args), seed=args.seed, out=args.out,
+                       live=args.live)
 
 
 def _up(args: argparse.Namespace) -> int:
     from gcs import session
 
-    return session.up(args.vehicle, args.profile, args.arena, _link(args, "spawn"), args.seed)
+    return session.up(args.vehicle, args.profile, args.arena, _link(args, "spawn"), args.seed,
+                      live=args.live)
 
 
 def _mocap(args: argparse.Namespace) -> int:
@@ -110,6 +113,22 @@ def _link_arguments(p: argparse.ArgumentParser, inprocess_help: str) -> None:
                    help="extra fcu-sim argument with --spawn, e.g. --fcu-arg=--gcs-port=14551")
 
 
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a TCP port (0..65535; 0 = any)")
+    return port
+
+
+def _live_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--live", nargs="?", const=8765, default=None, type=_port, metavar="PORT",
+                   help="serve the log live to Foxglove over WebSocket on 127.0.0.1:PORT "
+                        "(default 8765; layout in layouts/learnfly.json)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="gcs", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -121,6 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--seed", type=int, default=None, help="override the mission's seed")
     fly.add_argument("--out", default=None, help="run directory (default runs/<mission>-<time>)")
     _link_arguments(fly, "fly every core in this process (no transports)")
+    _live_argument(fly)
     fly.set_defaults(fn=_fly)
     up = sub.add_parser("up", help="start fcu-sim, fcc and the GCS node for manual flights")
     up.add_argument("--vehicle", default="antx")
@@ -134,6 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the MAVLink API link's UDP port (default 14540 + instance)")
     up.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                     help="extra fcu-sim argument, e.g. --fcu-arg=--param=MPC_XY_P=1.2")
+    _live_argument(up)
     up.set_defaults(fn=_up)
     mocap = sub.add_parser("mocap", help="run the arena's mocap system and Zenoh hub",
                            add_help=False)

@@ -43,8 +43,11 @@ class Session:
     whatever happened."""
 
     def __init__(self, name: str, log_dir: str, out: str | Path | None, link: LinkOptions,
-                 run_info: dict[str, Any], progress: Callable[[str], None] = print):
+                 run_info: dict[str, Any], progress: Callable[[str], None] = print,
+                 live: int | None = None):
         self.name, self.log_dir, self.out = name, log_dir, out
+        self.live_port = live  # None: no live view; else the Foxglove WebSocket port
+        self.live = None
         self.link = link
         self.run_info = run_info
         self.progress = progress
@@ -52,15 +55,34 @@ class Session:
         self.flog = None
 
     def __enter__(self) -> Session:
+        """Open the run directory, the log and the live view (once: entering again is a
+        no-op). ``ConfigError`` if the live view's port cannot be served."""
         from gcs.flightlog import FlightLog
+
+        if self.flog is not None:
+            return self
 
         self.run_dir = Path(self.out) if self.out else run_dir_for(self.log_dir, self.name)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.flog = FlightLog(self.run_dir, run_info={**self.run_info,
                                                       "mode": self.link.kind}).open()
+        if self.live_port is not None:
+            from gcs.flightlog.live import LiveView
+
+            try:
+                pace = self.link.speed if self.link.kind == "inprocess" else None
+                self.live = LiveView(self.flog, self.live_port, pace=pace).start()
+            except RuntimeError as exc:
+                self.flog.close()
+                raise ConfigError("gcs", "--live",
+                                  f"{self.live_port}: cannot serve: {exc}") from None
+            self.progress(f"live view on {self.live.url} (Foxglove: open connection, "
+                          f"Foxglove WebSocket; layout layouts/learnfly.json)")
         return self
 
     def __exit__(self, *exc: object) -> None:
+        if self.live is not None:
+            self.live.stop()
         if self.flog is not None:
             self.flog.close()
 
@@ -70,8 +92,14 @@ class Session:
 
     def record_provenance(self, mission_file: str | Path,
                           vehicles: Iterable[tuple[str, str | None]], **extra: Any) -> None:
-        self.flog.log_provenance(0.0, collect(mission_file, vehicles, link=self.link.kind,
-                                              **extra))
+        rec = collect(mission_file, vehicles, link=self.link.kind, **extra)
+        if self.live is not None:  # served before /provenance is advertised
+            self.live.set_vehicle_parameters(rec["vehicles"])
+        self.flog.log_provenance(0.0, rec)
+
+    def record_arena(self, arena: Arena) -> None:
+        """The flight volume on ``/scene/arena`` (for the 3D panel)."""
+        self.flog.log_arena(0.0, arena.name, arena.north, arena.east, arena.down)
 
     @contextmanager
     def arena(self, vehicle: str, profile: str | None, arena: Arena, seed: int, flog=None,
@@ -102,9 +130,10 @@ def _info(name: str, source: str, seed: int, link: LinkOptions) -> dict[str, Any
 
 
 def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
-        out: str | None = None) -> int:
+        out: str | None = None, live: int | None = None) -> int:
     """``gcs fly``: one learning mission; the exit code (0 done, 1 aborted or a process of
-    the arena lost, 2 refused, 3 a trial stayed invalid, 130 interrupted)."""
+    the arena lost, 2 refused, 3 a trial stayed invalid, 130 interrupted). ``live``: serve
+    the log live on that Foxglove WebSocket port (:mod:`gcs.flightlog.live`)."""
     from gcs.mission import load_mission
     from gcs.process import ArenaLostError
     from gcs.review import review
@@ -114,11 +143,17 @@ def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
     if m is None:
         return 2
     seed = m.seed if seed is None else seed
-    with Session(m.name, m.log_dir, out, link, _info(m.name, m.source, seed, link),
-                 _say("gcs fly")) as s:
+    try:
+        s = Session(m.name, m.log_dir, out, link, _info(m.name, m.source, seed, link),
+                    _say("gcs fly"), live=live).__enter__()
+    except ConfigError as exc:
+        print(f"gcs fly: {exc}", file=sys.stderr)
+        return 2
+    with s:
         print(f"gcs fly: {m.name} ({m.learning.algorithm}, {m.learning.iterations} trials) on "
               f"{m.vehicle}; run directory {s.run_dir}")
         s.record_provenance(m.source, [(m.vehicle, m.profile)], seed=seed)
+        s.record_arena(m.arena)
         with s.arena(m.vehicle, m.profile, m.arena, seed) as arena_link:
             runner = MissionRunner(m, arena_link, flightlog=s.flog)
             try:
@@ -244,8 +279,9 @@ def transfer(mission_file: str, link: LinkOptions, seed: int | None = None,
 
 
 def up(vehicle: str, profile: str | None, arena_name: str, link: LinkOptions,
-       seed: int = 0) -> int:
-    """``gcs up``: spawn the arena for ``vehicle`` and log it until Ctrl-C."""
+       seed: int = 0, live: int | None = None) -> int:
+    """``gcs up``: spawn the arena for ``vehicle`` and log it until Ctrl-C (``live``: and
+    serve the log on that Foxglove WebSocket port)."""
     from dataclasses import replace
 
     from gcs.arena import load_arena
@@ -254,8 +290,15 @@ def up(vehicle: str, profile: str | None, arena_name: str, link: LinkOptions,
     arena = load_arena(arena_name)
     link = replace(link, kind="spawn")
     info = {"vehicle": vehicle, "speed": link.speed}
-    with Session(f"up-{vehicle}", "runs", None, link, info, _say("gcs up")) as s:
+    try:
+        s = Session(f"up-{vehicle}", "runs", None, link, info, _say("gcs up"),
+                    live=live).__enter__()
+    except ConfigError as exc:
+        print(f"gcs up: {exc}", file=sys.stderr)
+        return 2
+    with s:
         s.record_provenance(arena.source, [(vehicle, profile)], seed=seed)
+        s.record_arena(arena)
         with s.arena(vehicle, profile, arena, seed) as arena_link:
             node = arena_link.node
             print(f"gcs up: {vehicle} in {arena.name}; logs and MCAP in {s.run_dir}. MAVLink "

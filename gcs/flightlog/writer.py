@@ -30,7 +30,7 @@ import atexit
 import math
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +39,7 @@ import foxglove.mcap as fmcap
 from foxglove import channels as fch
 from foxglove import messages as fm
 
+from gcs.flightlog import scene
 from gcs.flightlog import schemas as sch
 from gcs.flightlog.encode import NonFiniteError, dumps, finite, stamp
 from learnfly.records import IterationRecord, SetpointRecord
@@ -110,6 +111,8 @@ class FlightLog:
         self._ch: dict[str, Any] = {}
         self._tracking: dict[str, bool] = {}
         self._static_done = False
+        self._time_listeners: list[Callable[[int], None]] = []
+        self._down = -2.0  # m NED: the newest set-point's altitude
 
     # ---- lifecycle ------------------------------------------------------------------
     def open(self) -> FlightLog:
@@ -165,6 +168,18 @@ class FlightLog:
     def is_open(self) -> bool:
         return self._writer is not None
 
+    @property
+    def context(self) -> foxglove.Context | None:
+        """The foxglove-sdk context every channel logs to (None while closed): another sink,
+        such as the live WebSocket server (:mod:`gcs.flightlog.live`), may attach to it."""
+        return self._ctx
+
+    def add_time_listener(self, fn: Callable[[int], None]) -> None:
+        """Call ``fn(t_ns)`` (under the log's lock, so keep it short) whenever the newest
+        logged sim time advances."""
+        with self._lock:
+            self._time_listeners.append(fn)
+
     def flush(self) -> None:
         """Finish the current chunk and write it to the file."""
         with self._lock:
@@ -198,6 +213,8 @@ class FlightLog:
         self.n_messages += 1
         if self.last_t_ns is None or t_ns > self.last_t_ns:
             self.last_t_ns = t_ns
+            for fn in self._time_listeners:
+                fn(t_ns)
         if self.flushed_t_ns is None:
             self.flushed_t_ns = t_ns
         if big or t_ns - self.flushed_t_ns >= self._period_ns:
@@ -324,6 +341,8 @@ class FlightLog:
         """A set-point as the FCC sent it: ``/fcc/<veh>/setpoint`` (JSON
         :class:`learnfly.records.SetpointRecord`: trial ``j``, sample ``k``, position)."""
         topic = sch.setpoint_topic(veh)
+        if len(rec.position) == 3 and math.isfinite(rec.position[2]):
+            self._down = float(rec.position[2])  # the altitude /scene/paths are drawn at
         return self._guard(topic, lambda: self._log_json(
             topic, sch.SETPOINT, self._t_ns(rec.t),
             {**rec.to_dict(), "position": finite("position", rec.position, 3)}))
@@ -356,7 +375,27 @@ class FlightLog:
         then flush."""
         d = rec.to_dict()
         t, j, phase = d.pop("t"), d.pop("j"), d.pop("phase")
-        return self.mark_iteration(t, j, phase, **d)
+        ok = self.mark_iteration(t, j, phase, **d)
+        if phase == "stop" and d.get("Y_j") is not None and d.get("Y_d") is not None:
+            tag = "/".join(str(d[k]) for k in ("case", "vehicle") if d.get(k))
+            self.log_scene(scene.PATHS_TOPIC, t, lambda t_ns: scene.paths_update(
+                t_ns, j, d["Y_d"], d["Y_j"], self._down, tag))
+        return ok
+
+    def log_arena(self, t: float, name: str, north: Sequence[float], east: Sequence[float],
+                  down: Sequence[float]) -> bool:
+        """The arena's flight volume on ``/scene/arena`` (foxglove.SceneUpdate, once)."""
+        return self.log_scene(scene.ARENA_TOPIC, t, lambda t_ns: scene.arena_update(
+            t_ns, name, north, east, down))
+
+    def log_scene(self, topic: str, t: float, build: Callable[[int], Any]) -> bool:
+        """A ``foxglove.SceneUpdate`` ``build(t_ns)`` on ``topic`` (:mod:`.scene`)."""
+        def go() -> None:
+            t_ns = self._t_ns(t)
+            msg = build(t_ns)
+            self._write(topic, t_ns, self._channel(topic, fch.SceneUpdateChannel), msg, 4096)
+
+        return self._guard(topic, go)
 
     def log_provenance(self, t: float, data: Mapping[str, Any]) -> bool:
         """What the run was made of: ``/provenance`` (JSON; mission and vehicle files, PX4

@@ -69,6 +69,8 @@ def _expected(duration: float = DURATION, seed: int = 0) -> dict[str, list[tuple
             exp["/iteration"].append((_ns(a[0]), a[2]))
         elif name == "log_iteration":
             exp["/iteration"].append((_ns(a[0].t), a[0].phase))
+            if a[0].phase == "stop" and a[0].Y_j is not None:  # the 3D paths of the trial
+                exp["/scene/paths"].append((_ns(a[0].t), a[0].j))
     return exp
 
 
