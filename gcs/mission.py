@@ -18,13 +18,16 @@ from typing import NamedTuple
 import numpy as np
 
 from gcs.arena import Arena, available_arenas, load_arena
-from gcs.learning.factory import ALGORITHMS
+from gcs.learning.factory import algorithms as learner_names
+from learnfly import plugins
 from learnfly.commands import MAX_TABLE_ROWS
 from learnfly.config import NAME_PATTERN, ConfigError, Section, load_yaml, raise_all, read_text
 from learnfly.trajectory import EightShape
 from learnfly.vehicle import available_vehicles, load_description
 
-CONTROLLERS = ("px4", "mrac", "mrac-hedging", "l1")
+# the built-in controllers and the plug-ins installed at import (learnfly.plugins); a
+# mission file is checked against the ones installed when it is loaded
+CONTROLLERS = plugins.controller_names()
 MODEL_SOURCES = ("thesis", "identified")
 BETWEEN = ("hover", "land")
 
@@ -157,13 +160,15 @@ def _is_number(text: str) -> bool:
 
 def parse_learning(ls: Section, iterations: int | None = None, algorithm: str | None = None,
                    model_sources: tuple[str, ...] = MODEL_SOURCES,
-                   algorithms: tuple[str, ...] = ALGORITHMS) -> Learning:
+                   algorithms: tuple[str, ...] | None = None) -> Learning:
     """The ``learning`` section (also used by the transfer mission's source and target).
 
     ``iterations`` given: the section has no ``iterations`` field (the caller knows it);
-    ``algorithm`` given: its default.
+    ``algorithm`` given: its default. ``algorithms``: the choices (default: every learner
+    installed, :func:`gcs.learning.factory.algorithms`).
     """
-    algorithm = ls.text("algorithm", algorithm if algorithm else ..., choices=algorithms)
+    algorithm = ls.text("algorithm", algorithm if algorithm else ...,
+                        choices=learner_names() if algorithms is None else algorithms)
     if iterations is None:
         iterations = ls.integer("iterations", 3, min=1, max=100)
     t_ilc = ls.number("t_ilc", 0.05, min=0.005, max=0.5)
@@ -286,7 +291,7 @@ def load_mission(path: str | Path) -> Mission:
             raise s.error("arena", f"could not be loaded: {exc}") from exc
     with s.collect():
         trajectory = _trajectory(s.section("trajectory"), path.parent)
-    controller = s.text("controller", "px4", choices=CONTROLLERS)
+    controller = s.text("controller", "px4", choices=plugins.controller_names())
     with s.collect():
         learning = parse_learning(s.section("learning"))
     between = s.text("between_iterations", "hover", choices=BETWEEN)

@@ -69,7 +69,7 @@ def format_tables(recs: dict[str, list[dict]]) -> str:
     return "\n".join(lines)
 
 
-def _plots(recs: dict[str, list[dict]], out: Path) -> list[Path]:
+def _plots(recs: dict[str, list[dict]], out: Path, stamp: str = "") -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -87,7 +87,7 @@ def _plots(recs: dict[str, list[dict]], out: Path) -> list[Path]:
     ax.set_xlabel("iteration j")
     ax.set_ylabel("e_pos [m]")
     ax.legend(fontsize=8)
-    paths.append(_save(plt, fig, out / "transfer_e_pos.png"))
+    paths.append(_save(plt, fig, out / "transfer_e_pos.png", stamp))
     Y_d = np.asarray(recs["source"][0]["Y_d"])
     t = (recs["source"][0]["shift"] + np.arange(len(Y_d))) * recs["source"][0]["t_ilc"]
     for axis, name in ((0, "north"), (1, "east")):  # thesis Figs. 10.10 / 10.11
@@ -99,7 +99,7 @@ def _plots(recs: dict[str, list[dict]], out: Path) -> list[Path]:
         ax.set_ylabel(f"{name.capitalize()} [m]")
         ax.set_title(f"Target, first trial: {name} position with and without TL")
         ax.legend(fontsize=8)
-        paths.append(_save(plt, fig, out / f"transfer_{name}.png"))
+        paths.append(_save(plt, fig, out / f"transfer_{name}.png", stamp))
     fig, ax = plt.subplots(figsize=(6, 7))  # thesis Fig. 10.12
     ax.plot(Y_d[:, 1], Y_d[:, 0], "k--", lw=2, label="reference")
     for c in cases:
@@ -110,14 +110,33 @@ def _plots(recs: dict[str, list[dict]], out: Path) -> list[Path]:
     ax.set_aspect("equal")
     ax.set_title("Target, first trial: eight-shape with and without TL")
     ax.legend(fontsize=8)
-    paths.append(_save(plt, fig, out / "transfer_xy.png"))
+    paths.append(_save(plt, fig, out / "transfer_xy.png", stamp))
     return paths
 
 
-def _save(plt, fig, path: Path) -> Path:
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+def _save(plt, fig, path: Path, stamp: str = "") -> Path:
+    """``path`` (PNG, 150 dpi) and the same figure as SVG, ``stamp`` printed at its foot."""
+    from gcs.review_plots import DPI
+
+    fig.text(0.01, 0.005, stamp, fontsize=7, color="0.35", ha="left", va="bottom")
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.savefig(path, dpi=DPI)
+    fig.savefig(path.with_suffix(".svg"))
     plt.close(fig)
     return path
+
+
+def _stamp(path: Path, recs: dict[str, list[dict]]) -> str:
+    """Run id, vehicles and seed for the figures' foot."""
+    from gcs.flightlog import read_log
+
+    run = read_log(path, topics=set()).metadata.get("run", {})
+    src = recs["source"][0]
+    tgt = next((recs[c][0] for c in ("no_tl", "nominal", "uncertain") if c in recs), None)
+    veh = f"{src.get('vehicle', '?')} ({src.get('controller', '?')})"
+    if tgt is not None:
+        veh += f" -> {tgt.get('vehicle', '?')} ({tgt.get('controller', '?')})"
+    return f"run {path.parent.name or path.stem} | {veh} | seed {run.get('seed', '?')}"
 
 
 def review_transfer(path: str | Path, out_dir: str | Path | None = None,
@@ -128,12 +147,15 @@ def review_transfer(path: str | Path, out_dir: str | Path | None = None,
     out.mkdir(parents=True, exist_ok=True)
     recs = _records(path)
     text = format_tables(recs)
-    pngs = _plots(recs, out)
+    stamp = _stamp(path, recs)
+    pngs = _plots(recs, out, stamp)
     name = recs["source"][0]["mission"].split("/")[0]
     lines = [f"# Transfer mission `{name}` (thesis §10.4, Algorithm 4)", "",
-             f"Log: `{path.name}`; t_ILC = {recs['source'][0]['t_ilc']} s; {where}.", "",
-             "```", text, "```", ""]
+             f"`{stamp}`; log `{path.name}`; t_ILC = {recs['source'][0]['t_ilc']} s; "
+             f"{where}.", "", "```", text, "```", ""]
     lines += [f"![{p.stem}]({p.name})" for p in pngs]
+    lines += ["", "Vector versions: " + " · ".join(f"[{p.stem}.svg]({p.stem}.svg)"
+                                                 for p in pngs) + "."]
     report = out / "report.md"
     report.write_text("\n".join(lines) + "\n")
     return text, report

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from learnfly import plugins
 from learnfly.px4 import LandedState, NavState
 
 FRAME_NED = "ned"
@@ -143,7 +144,7 @@ SETPOINT = _obj("learnfly.Setpoint", {
 }, description="learnfly.records.SetpointRecord: what the FCC sent, not what was intended")
 
 FCC_STATES = ["idle", "hold", "goto", "table", "landing", "gcs_lost_hold", "gcs_lost_land"]
-CONTROLLERS = ["px4", "mrac", "mrac-hedging", "l1"]
+CONTROLLERS = list(plugins.controller_names())  # built-ins and installed plug-ins
 
 STATUS = _obj("learnfly.FccStatus", {
     "t": _T,
