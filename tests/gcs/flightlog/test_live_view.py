@@ -169,3 +169,14 @@ def test_the_shipped_layout_names_only_what_a_run_logs(flown):
     strip = data["/scene/paths"].messages[0]["entities"][1]["lines"][0]["points"]
     assert len(strip) == len(stop[0]["Y_j"])
     assert [strip[0]["x"], strip[0]["y"]] == pytest.approx(stop[0]["Y_j"][0])
+
+
+def test_live_flag_on_fly_and_up():
+    from gcs.cli import build_parser
+
+    p = build_parser()
+    assert p.parse_args(["up", "--live"]).live == 8765
+    assert p.parse_args(["up", "--live", "9000"]).live == 9000
+    assert p.parse_args(["up"]).live is None
+    assert p.parse_args(["fly", "m.yaml", "--live"]).live == 8765
+    assert p.parse_args(["fly", "m.yaml", "--live", "0"]).live == 0
