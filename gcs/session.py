@@ -4,8 +4,9 @@
 :class:`Session` owns the run directory, the :class:`gcs.flightlog.FlightLog` (with the
 run's ``/provenance`` written once at the start: mission file, vehicle files, profiles, PX4
 parameter snapshots, project version and git revision), the link choice (in-process or
-Zenoh, :class:`gcs.links.LinkOptions`), spawning the other processes, teardown (always:
-also on errors and Ctrl-C) and the review at the end. :mod:`gcs.cli` only parses
+Zenoh, :class:`gcs.links.LinkOptions`), the live Foxglove view (``--live``,
+:mod:`gcs.flightlog.live`), spawning the other processes, teardown (always: also on errors
+and Ctrl-C) and the review at the end. :mod:`gcs.cli` only parses
 arguments and calls :func:`fly`, :func:`transfer` or :func:`up`.
 """
 
