@@ -68,6 +68,7 @@ class LockstepFcc:
         self.n_status = self.n_setpoints = 0  # messages published
         self.gcs_released = self.mocap_released = False
         self.fcu: MavlinkFcu | None = None
+        self.heard_wall = time.monotonic()  # wall time of fcu-sim's newest datagram
         self._events_logged = 0
 
     # ---- Zenoh callbacks (other threads) ------------------------------------------------
@@ -141,6 +142,9 @@ class LockstepFcc:
                     continue
                 k, fcu_msgs = got
                 self._tick(k, fcu_msgs)
+                if parent is not None and self.gcs_released and parent.gone() and \
+                        self._orphan(orphan, parent):
+                    break
         finally:
             for s in subs:
                 s.undeclare()
@@ -149,10 +153,15 @@ class LockstepFcc:
         return 0
 
     def _orphan(self, orphan: OrphanExit, parent: ParentWatch) -> bool:
+        """The spawning gcs is gone: fcu-sim runs free after ``SILENT_WALL`` and the GCS-lost
+        hold and landing follow; exit once the FCU reports the vehicle disarmed on the
+        ground, or fcu-sim has been silent for twice as long (it is gone too)."""
         if math.isnan(orphan.since):
-            log.warning("the gcs that started this fcc (pid %d) is gone and fcu-sim is "
-                        "silent: exiting", parent.pid)
-        return orphan.update(time.monotonic(), True)
+            log.warning("the gcs that started this fcc (pid %d) is gone: holding and landing "
+                        "as for a lost GCS link, then exiting", parent.pid)
+        fcu = self.core.fcu
+        silent = time.monotonic() - self.heard_wall > 2 * ls.SILENT_WALL
+        return orphan.update(time.monotonic(), (not fcu.armed and not fcu.in_air) or silent)
 
     def _until_marker(self) -> tuple[int, list] | None:
         """The FCU's messages up to its next tick marker (None: nothing for 0.25 s)."""
@@ -166,6 +175,7 @@ class LockstepFcc:
                 continue
             if self.peer is not None and addr != self.peer:
                 continue  # only fcu-sim's API link speaks here (a stray sender is ignored)
+            self.heard_wall = time.monotonic()
             try:
                 decoded = self.decoder.parse_buffer(data) or []
             except Exception:  # noqa: BLE001 - pymavlink raises many kinds on bad bytes

@@ -59,7 +59,8 @@ def _fly(args: argparse.Namespace) -> int:
 def _fleet(args: argparse.Namespace) -> int:
     from gcs.fleet import fly_fleet
 
-    return fly_fleet(args.mission, _link(args, "spawn"), seed=args.seed, out=args.out)
+    return fly_fleet(args.mission, _link(args, "spawn"), seed=args.seed, out=args.out,
+                     ports=args.vehicle_ports or None)
 
 
 def _up(args: argparse.Namespace) -> int:
@@ -154,6 +155,17 @@ def _port(text: str) -> int:
     return port
 
 
+def _vehicle_ports(text: str) -> tuple[int, int, int, int]:
+    try:
+        ports = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        ports = ()
+    if len(ports) != 4 or not all(0 < p < 65536 for p in ports):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected four UDP ports "
+                                         "API,API_BIND,GCS,GCS_BIND")
+    return ports
+
+
 def _live_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument("--live", nargs="?", const=8765, default=None, type=_port, metavar="PORT",
                    help="serve the log live to Foxglove over WebSocket on 127.0.0.1:PORT "
@@ -222,6 +234,11 @@ def build_parser() -> argparse.ArgumentParser:
                          "14540 + instance)")
     fl.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                     help="extra fcu-sim argument for every vehicle")
+    fl.add_argument("--vehicle-ports", action="append", default=[], type=_vehicle_ports,
+                    metavar="API,API_BIND,GCS,GCS_BIND",
+                    help="one per member, in order: its MAVLink API port (the FCC listens), "
+                         "API bind port, GCS-link destination and bind ports (default: from "
+                         "--instance)")
     fl.set_defaults(fn=_fleet)
     return p
 

@@ -137,9 +137,12 @@ class SeparationGuard:
                         link.clock.command(link.node, cmds.Land())
 
 
-def fly_fleet(path: str, link_opts, seed: int | None = None, out: str | None = None) -> int:
+def fly_fleet(path: str, link_opts, seed: int | None = None, out: str | None = None,
+              ports: list[tuple[int, int, int, int]] | None = None) -> int:
     """``gcs fleet``: every member mission at once in one lockstep arena; the exit code as
-    ``gcs fly`` (0 done, 1 aborted or lost, 2 refused, 3 a trial stayed invalid)."""
+    ``gcs fly`` (0 done, 1 aborted or lost, 2 refused, 3 a trial stayed invalid).
+    ``ports``: each member's (API, API bind, GCS, GCS bind) UDP ports (default: from the
+    instance numbers)."""
     from gcs.flightlog import FlightLog
     from gcs.launcher import Launcher
     from gcs.lockstep_link import ArenaClock, LockstepLink, physics_dt
@@ -151,6 +154,10 @@ def fly_fleet(path: str, link_opts, seed: int | None = None, out: str | None = N
         fleet = load_fleet(path)
     except ConfigError as exc:
         print(f"gcs fleet: mission refused: {exc}", file=sys.stderr)
+        return 2
+    if ports is not None and len(ports) != len(fleet.members):
+        print(f"gcs fleet: {len(ports)} --vehicle-ports for {len(fleet.members)} members",
+              file=sys.stderr)
         return 2
     if seed is not None:
         fleet = replace(fleet, seed=seed, members=tuple(
@@ -171,12 +178,16 @@ def fly_fleet(path: str, link_opts, seed: int | None = None, out: str | None = N
         for i, m in enumerate(fleet.members):
             sub = run_dir / m.vehicle
             sub.mkdir(exist_ok=True)
+            api = None if link_opts.api_port is None else link_opts.api_port + i
+            extra = list(link_opts.fcu_extra)
+            if ports is not None:
+                api = ports[i][0]
+                extra += [f"--api-bind-port={ports[i][1]}", f"--gcs-port={ports[i][2]}",
+                          f"--gcs-bind-port={ports[i][3]}"]
             la = Launcher(sub, m.vehicle, m.profile, link_opts.speed, m.seed,
-                          link_opts.instance + i, zenoh=link_opts.zenoh,
-                          fcu_extra=list(link_opts.fcu_extra), arena=fleet.arena.source,
-                          lockstep=True, start_at=m.start, mocap=i == 0, tracked=vehicles,
-                          api_port=None if link_opts.api_port is None
-                          else link_opts.api_port + i)
+                          link_opts.instance + i, zenoh=link_opts.zenoh, fcu_extra=extra,
+                          arena=fleet.arena.source, lockstep=True, start_at=m.start,
+                          mocap=i == 0, tracked=vehicles, api_port=api)
             if i == 0:  # the cameras with the body seeds of the members: seed + 1 + i
                 la.seed = fleet.seed
             launchers.append(la.start())

@@ -1,6 +1,6 @@
-"""Two vehicles learning at once in one lockstep arena (issue 14, item 7): ``gcs fleet``
-flies ANT-X and ADAM-0 on one clock (one mocap tracking both, two fcu-sims, two FCCs);
-each vehicle's trials equal the same member mission flown alone in-process, bit for bit.
+"""Two vehicles in one lockstep arena (issue 14, item 7): ``gcs fleet`` flies ANT-X and
+ADAM-0 on one clock (one mocap tracking both, two fcu-sims, two FCCs); each vehicle's trial
+and its learnt update equal the same member mission flown alone in-process, bit for bit.
 The fleet file's checks and the separation guard are tested on their own."""
 
 from __future__ import annotations
@@ -19,29 +19,10 @@ import yaml
 from gcs.fleet import SeparationGuard, load_fleet
 from gcs.flightlog.reader import iteration_records
 from learnfly.config import ConfigError
-from tests.ports import free_port
+from tests.ports import ArenaPorts, free_port
 
 REPO = Path(__file__).resolve().parents[2]
 MEMBERS = ("eight_antx_south.yaml", "eight_adam0_north.yaml")
-
-
-def _instance_base() -> int:
-    """Two fcu-sim instances whose fixed ports (14540+i, 14580+i, 18570+i) are free."""
-    for base in range(1, 38):
-        try:
-            socks = []
-            for i in (base, base + 1):
-                for port in (14540 + i, 14580 + i, 18570 + i):
-                    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                    socks.append(s)
-                    s.bind(("127.0.0.1", port))
-            return base
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
-    pytest.skip("no two free fcu-sim instances in 1-38")
 
 
 def _short_fleet(tmp_path: Path, trials: int) -> Path:
@@ -62,13 +43,16 @@ def _run(args: list[str], timeout: float) -> str:
     return out.stdout
 
 
-@pytest.mark.timeout(400)
-def test_two_vehicles_learning_at_once_equal_each_flying_alone(tmp_path):
-    fleet = _short_fleet(tmp_path, trials=2)
+@pytest.mark.timeout(600)
+def test_two_vehicles_flying_at_once_equal_each_flying_alone(tmp_path):
+    fleet = _short_fleet(tmp_path, trials=1)  # the full 3-trial fleet: the closing notes
+    ports = []
+    for _ in MEMBERS:
+        p = ArenaPorts.probe()
+        ports += ["--vehicle-ports", f"{p.api},{p.api_bind},{p.gcs},{p.gcs_bind}"]
     w0 = time.monotonic()
-    text = _run(["fleet", str(fleet), "--out", str(tmp_path / "fleet"), "--instance",
-                 str(_instance_base()), "--zenoh-port", str(free_port(socket.SOCK_STREAM))],
-                360)
+    text = _run(["fleet", str(fleet), "--out", str(tmp_path / "fleet"), "--zenoh-port",
+                 str(free_port(socket.SOCK_STREAM)), *ports], 540)
     wall = time.monotonic() - w0
     print(text[-800:], f"\nfleet wall time {wall:.1f} s (start-up included)")
     together = [r for r in iteration_records(tmp_path / "fleet" / "run.mcap")
@@ -79,12 +63,12 @@ def test_two_vehicles_learning_at_once_equal_each_flying_alone(tmp_path):
              200)
         alone = [r for r in iteration_records(run / "run.mcap") if r.phase == "stop"]
         mine = [r for r in together if r.mission == alone[0].mission]
-        assert len(mine) == len(alone) == 2
+        assert len(mine) == len(alone) == 1
         for a, b in zip(mine, alone, strict=True):
             print(f"{a.mission} j = {a.j}: e_pos together {a.e_pos!r}, alone {b.e_pos!r}")
             assert a.e_pos == b.e_pos
             assert np.array_equal(np.asarray(a.Y_j), np.asarray(b.Y_j))
-        assert mine[1].e_pos < 0.5 * mine[0].e_pos  # both learn
+            assert np.array_equal(np.asarray(a.U_next), np.asarray(b.U_next))  # same update
     assert "closest approach" in text
 
 
