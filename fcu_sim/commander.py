@@ -13,29 +13,18 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from fcu_sim import checks, failsafe
-from fcu_sim.control.auto_trajectory import auto_step
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.failsafe import Action
+from fcu_sim.flight_tasks import AttitudeSetpoint, FlightTasks
 from fcu_sim.geofence import Geofence
 from fcu_sim.land_detector import LandDetector
 from fcu_sim.mission import MissionExecutor
-from fcu_sim.physics.rotation import euler_to_quat
 from learnfly.px4 import LandedState, NavState, ParamStore
-
-
-@dataclass
-class AttitudeSetpoint:
-    """Offboard attitude + normalised collective thrust; NaN body rates are "not set"."""
-
-    q_d: np.ndarray
-    thrust: float
-    body_rates: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
-    yawspeed_ff: float = math.nan
 
 
 @dataclass
@@ -50,7 +39,7 @@ class Estimate:
     attitude_valid: bool
 
 
-class Commander:
+class Commander(FlightTasks):
     """PX4-like commander. ``t`` is sim time in seconds, passed into every call."""
 
     def __init__(self, params: ParamStore, outer_hz: float = 100.0,
@@ -77,6 +66,7 @@ class Commander:
         self.geofence_breached = False
         self.mission: MissionExecutor | None = None  # the uploaded mission (AUTO.MISSION)
         self.cruise = math.nan  # DO_CHANGE_SPEED (command or mission item), m/s
+        self.rally_points: list[np.ndarray] = []  # uploaded rally points, NED (AUTO.RTL)
 
     @property
     def landed_state(self) -> LandedState:
@@ -236,110 +226,6 @@ class Commander:
 
     def _offboard_refusal(self, t: float) -> str:
         return checks.offboard_refusal(t, self.offboard_sp, self.offboard_sp_time, self._est)
-
-    def _enter(self, mode: NavState, t: float) -> None:
-        self.nav_state = mode
-        est = self._est
-        pos = self._position().copy()
-        yaw = est.yaw if est is not None else 0.0
-        if mode in (NavState.AUTO_LOITER, NavState.POSCTL):
-            vel = est.velocity if est is not None else np.zeros(3)
-            brake = vel * np.linalg.norm(vel) / (2.0 * self.params["MPC_ACC_HOR"])
-            self._target = pos + brake if self.geofence is None else \
-                self.geofence.clip(pos + brake)  # never hold outside the fence
-            self._target_yaw = yaw
-            self._auto_sp_pos = pos.copy()
-        elif mode == NavState.AUTO_TAKEOFF:
-            if self._target is None or self._target[2] >= pos[2]:
-                self._target = pos.copy()
-                self._target[2] = self.home[2] - self.params["MIS_TAKEOFF_ALT"]
-            self._target_yaw = yaw
-            self._auto_sp_pos = pos.copy()
-        elif mode == NavState.AUTO_LAND:
-            self._target = pos
-            self._target_yaw = yaw
-        elif mode == NavState.AUTO_RTL:
-            self._target = np.array([self.home[0], self.home[1], min(pos[2], self.home[2] - 1.0)])
-            self._target_yaw = yaw
-            self._auto_sp_pos = pos.copy()
-        elif mode == NavState.DESCEND:
-            self._target_yaw = yaw
-        elif mode == NavState.AUTO_MISSION:
-            self.mission.start(pos, self.landed_state == LandedState.ON_GROUND,
-                               float(self.home[2]), self.params["MIS_TAKEOFF_ALT"])
-            self._target, self._target_yaw, self._auto_sp_pos = pos, yaw, pos.copy()
-        if mode == NavState.AUTO_LAND and self.landed_state == LandedState.IN_AIR:
-            self.landed_state = LandedState.LANDING
-
-    def _setpoint(self, t: float, est: Estimate) -> TrajectorySetpoint | AttitudeSetpoint:
-        mode = self.nav_state
-        if mode == NavState.OFFBOARD and self.offboard_sp is not None:
-            return self.offboard_sp
-        if mode == NavState.AUTO_LAND:
-            sp = TrajectorySetpoint.empty()
-            sp.position[:2] = self._target[:2]
-            sp.velocity[2] = self.params["MPC_LAND_SPEED"]
-            sp.yaw = self._target_yaw
-            return sp
-        if mode == NavState.AUTO_MISSION:
-            return self._mission_sp(t, est)
-        if mode == NavState.DESCEND:
-            return AttitudeSetpoint(euler_to_quat(0.0, 0.0, self._target_yaw),
-                                    0.9 * self.params["MPC_THR_HOVER"])
-        if mode in (NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.POSCTL,
-                    NavState.AUTO_RTL):
-            sp = self._auto_track(t)
-            if mode == NavState.AUTO_TAKEOFF and abs(est.position[2] - self._target[2]) < 0.05:
-                self.nav_state = self.user_mode = NavState.AUTO_LOITER
-                self.say("Takeoff complete, holding", 6)
-            if mode == NavState.AUTO_RTL and np.linalg.norm(est.position[:2]
-                                                            - self._target[:2]) < 0.2:
-                self._enter(NavState.AUTO_LAND, t)
-            return sp
-        return TrajectorySetpoint.hold(self._target, self._target_yaw)
-
-    def _mission_sp(self, t: float, est: Estimate) -> TrajectorySetpoint:
-        """AUTO.MISSION: fly the executor's directive (:mod:`fcu_sim.mission`)."""
-        d = self.mission.target(t, est.position, self.params, float(self.home[2]))
-        self.cruise = d.cruise
-        if d.kind in ("land", "rtl", "hold"):
-            mode = {"land": NavState.AUTO_LAND, "rtl": NavState.AUTO_RTL,
-                    "hold": NavState.AUTO_LOITER}[d.kind]
-            if d.kind == "land":
-                self.mission.advance()  # MISSION_ITEM_REACHED when the descent starts
-            self.user_mode = mode
-            self._enter(mode, t)
-            if d.kind == "hold":
-                self.say("Mission finished, holding", 6)
-            return self._setpoint(t, est)
-        self._target = d.target
-        self._target_yaw = d.yaw if math.isfinite(d.yaw) else self._target_yaw
-        return self._auto_track(t)
-
-    def _auto_track(self, t: float) -> TrajectorySetpoint:
-        """The auto modes' moving set-point (:func:`fcu_sim.control.auto_trajectory.auto_step`)."""
-        if self._auto_sp_pos is None:
-            self._auto_sp_pos = self._target.copy()
-        sp = auto_step(self._auto_sp_pos, self._target, self._target_yaw, self.params,
-                       1.0 / self.outer_hz, self.cruise)
-        self._auto_sp_pos = sp.position.copy()
-        return sp
-
-    def _wants_takeoff(self, est: Estimate, sp) -> bool:
-        if self.nav_state == NavState.AUTO_TAKEOFF:
-            return True
-        if isinstance(sp, AttitudeSetpoint):
-            return sp.thrust > 0.5 * self.params["MPC_THR_HOVER"] and \
-                self.nav_state == NavState.OFFBOARD
-        if self.nav_state == NavState.OFFBOARD and isinstance(sp, TrajectorySetpoint):
-            above = np.isfinite(sp.position[2]) and sp.position[2] < est.position[2] - 0.2
-            up_v = np.isfinite(sp.velocity[2]) and sp.velocity[2] < -0.1
-            up_a = np.isfinite(sp.acceleration[2]) and sp.acceleration[2] < -0.1
-            return bool(above or up_v or up_a)
-        if self.nav_state in (NavState.AUTO_LOITER, NavState.POSCTL, NavState.AUTO_MISSION) \
-                and self._target is not None:
-            return bool(self._target[2] < est.position[2] - 0.2)
-        return False
 
     def _fence_ok(self, est: Estimate) -> bool:
         """Inside the fence, and (``GF_PREDICT``) so is where braking would stop."""
