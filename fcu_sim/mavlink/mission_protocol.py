@@ -12,8 +12,10 @@ MISSION_SET_CURRENT -> MISSION_CURRENT. Legacy float MISSION_ITEM is accepted to
 
 A mission (type 0) becomes the commander's :class:`fcu_sim.mission.MissionExecutor` with
 positions in local NED (the endpoint's geodetic origin; relative altitudes above home).
-Fence (type 1: polygon vertices and circles, inclusion and exclusion) and rally points
-(type 2) are stored and served back, but not enforced: the arena box is the geofence.
+A fence (type 1: polygon vertices and circles, inclusion and exclusion) becomes the
+commander's geofence (:class:`fcu_sim.fence_zones.ZoneFence`, inside the arena box if the
+vehicle has one; an empty fence restores the box alone); rally points (type 2) become the
+commander's ``rally_points``, where AUTO.RTL may return (the closest of home and them).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
+from fcu_sim.fence_zones import Zone, ZoneFence
 from fcu_sim.mission import (
     CHANGE_SPEED,
     LAND,
@@ -111,6 +114,11 @@ def check_item(item, mission_type: int, origin) -> int:
         return mav.MAV_MISSION_UNSUPPORTED
     if item.command == CHANGE_SPEED:
         return mav.MAV_MISSION_ACCEPTED
+    if item.command in (5001, 5002) and not (math.isfinite(item.param1)
+                                             and round(item.param1) >= 3):
+        return mav.MAV_MISSION_INVALID_PARAM1  # a polygon has at least 3 vertices
+    if item.command in (5003, 5004) and not (math.isfinite(item.param1) and item.param1 > 0):
+        return mav.MAV_MISSION_INVALID_PARAM1  # a circle's radius, m
     if item.frame not in GLOBAL_FRAMES and not (item.frame == 2 and item.command == 20):
         return mav.MAV_MISSION_UNSUPPORTED_FRAME
     if item.frame == 2:
@@ -148,15 +156,54 @@ def to_step(item, origin) -> Step:
     return Step(item.seq, item.command, pos, yaw, accept, max(hold, 0.0), speed, relative)
 
 
+def fence_zones(items: list, origin) -> tuple[Zone, ...]:
+    """Fence items as zones in local NE: consecutive vertices of one polygon (param1 =
+    the vertex count), circles (param1 = radius). ValueError names an inconsistent one."""
+    zones, k = [], 0
+    while k < len(items):
+        it = items[k]
+        ne = origin.to_ned(it.x * 1e-7, it.y * 1e-7, origin.alt_m)[:2]
+        if it.command in (5003, 5004):
+            zones.append(Zone(it.command == 5003, center=tuple(ne), radius=float(it.param1)))
+            k += 1
+            continue
+        n = round(it.param1)
+        group = items[k:k + n]
+        if len(group) < n or any(g.command != it.command or round(g.param1) != n
+                                 for g in group):
+            raise ValueError(f"fence polygon at item {k}: expected {n} vertices of command "
+                             f"{it.command}")
+        vertices = tuple(tuple(origin.to_ned(g.x * 1e-7, g.y * 1e-7, origin.alt_m)[:2])
+                         for g in group)
+        zones.append(Zone(it.command == 5001, vertices))
+        k += n
+    return tuple(zones)
+
+
+def _install_fence(ep: Endpoint, items: list) -> None:
+    """The fence the commander enforces: the arena box, narrowed by the uploaded zones."""
+    cmd = ep.sim.commander
+    base = cmd.geofence.base if isinstance(cmd.geofence, ZoneFence) else cmd.geofence
+    zones = fence_zones(items, ep.origin)
+    cmd.geofence = ZoneFence(zones, base) if zones else base
+    if zones:
+        cmd.say(f"Geofence: {len(zones)} zones in use", 6)
+
+
 def _commit(ep: Endpoint, mission_type: int, items: list) -> None:
     mm = ep.missions
     mm.plans[mission_type] = items
     kinds = {0: "mission", 1: "fence", 2: "rally"}
     ep.events.append(f"{kinds[mission_type]} of {len(items)} items: "
                      + " ".join(str(i.command) for i in items))
-    if mission_type != 0:
-        return
     cmd = ep.sim.commander
+    if mission_type == 1:
+        _install_fence(ep, items)
+        return
+    if mission_type == 2:
+        cmd.rally_points = [np.array(ep.origin.to_ned(i.x * 1e-7, i.y * 1e-7, ep.origin.alt_m))
+                            for i in items]
+        return
     steps = [to_step(i, ep.origin) for i in items]
     outside = _outside_fence(steps, cmd)
     if outside is not None:  # PX4's feasibility check: stored, but cannot be started
@@ -226,6 +273,12 @@ def on_mission_item(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
     if len(tr.items) < tr.count:
         return [(link, _request(tr, len(tr.items)))]
     ep.missions.transfer = None
+    if tr.mission_type == 1:
+        try:
+            fence_zones(tr.items, ep.origin)
+        except ValueError as exc:  # PX4: the plan is refused whole, the old one stays
+            ep.sim.commander.say(f"Geofence upload rejected: {exc}", 3)
+            return [(link, _ack(msg, mav.MAV_MISSION_ERROR, 1))]
     _commit(ep, tr.mission_type, tr.items)
     return [(link, _ack(msg, mav.MAV_MISSION_ACCEPTED, tr.mission_type))]
 
