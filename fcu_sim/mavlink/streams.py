@@ -1,10 +1,11 @@
 """Telemetry stream scheduling on sim time (pure).
 
-Default rates are PX4 SITL's (``docs/fcu_sim.md``): the first number for the onboard / API
-link (``mavlink_main.cpp`` ONBOARD mode, v1.14), the second for the GCS link (NORMAL mode
-with the 50 Hz overrides of SITL's ``px4-rc.mavlink``: LOCAL_POSITION_NED,
+Default rates are PX4 v1.14 SITL's (``docs/fcu_sim.md``): the first number for the onboard
+/ API link (``mavlink_main.cpp`` ONBOARD mode), the second for the GCS link (NORMAL mode
+with the overrides of SITL's ``px4-rc.mavlink``: 50 Hz LOCAL_POSITION_NED,
 GLOBAL_POSITION_INT, ATTITUDE, ATTITUDE_QUATERNION, ATTITUDE_TARGET,
-POSITION_TARGET_LOCAL_NED). SET_MESSAGE_INTERVAL changes one stream of one link
+POSITION_TARGET_LOCAL_NED, SERVO_OUTPUT_RAW_0, 20 Hz RC_CHANNELS); 0 is "not streamed on
+that link" (still requestable). SET_MESSAGE_INTERVAL changes one stream of one link
 (interval −1 disables, 0 restores the default); REQUEST_MESSAGE asks for one copy.
 """
 
@@ -30,6 +31,15 @@ DEFAULT_RATES: dict[int, tuple[str, float, float]] = {
     85: ("POSITION_TARGET_LOCAL_NED", 10.0, 50.0),
     49: ("GPS_GLOBAL_ORIGIN", 1.0, 0.1),
     42: ("MISSION_CURRENT", 1.0, 1.0),  # also sent on every change
+    36: ("SERVO_OUTPUT_RAW", 0.0, 50.0),
+    65: ("RC_CHANNELS", 0.0, 20.0),
+    141: ("ALTITUDE", 10.0, 1.0),
+    230: ("ESTIMATOR_STATUS", 1.0, 0.5),
+    241: ("VIBRATION", 0.5, 0.1),
+    62: ("NAV_CONTROLLER_OUTPUT", 10.0, 1.0),
+    105: ("HIGHRES_IMU", 50.0, 0.0),
+    331: ("ODOMETRY", 30.0, 0.0),
+    111: ("TIMESYNC", 10.0, 0.0),  # autopilot-initiated requests (tc1 = 0)
 }
 # PX4 refuses to change these (MavlinkReceiver::set_message_interval: PX4_ERROR -> FAILED)
 UNCONFIGURABLE = {0: "HEARTBEAT"}
@@ -47,7 +57,7 @@ class StreamSchedule:
     def __post_init__(self):
         col = 1 if self.kind == "onboard" else 2
         for msg_id, row in DEFAULT_RATES.items():
-            self.intervals[msg_id] = 1.0 / row[col]
+            self.intervals[msg_id] = 1.0 / row[col] if row[col] > 0 else 0.0
             self.next_due[msg_id] = 0.0
 
     def set_interval(self, msg_id: int, interval_us: float, t: float) -> bool:
@@ -56,8 +66,8 @@ class StreamSchedule:
             self.intervals[msg_id] = 0.0
         elif interval_us == 0:
             row = DEFAULT_RATES.get(msg_id)
-            self.intervals[msg_id] = 0.0 if row is None else 1.0 / row[1 if self.kind ==
-                                                                      "onboard" else 2]
+            hz = 0.0 if row is None else row[1 if self.kind == "onboard" else 2]
+            self.intervals[msg_id] = 1.0 / hz if hz > 0 else 0.0
         elif interval_us > 0:
             self.intervals[msg_id] = max(MIN_INTERVAL_S, interval_us * 1e-6)
         else:

@@ -16,6 +16,7 @@ from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.estimator import EV_HPOS, EV_VPOS
 from fcu_sim.mavlink.extra_messages import ProtocolVersionMessage
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
+from fcu_sim.mavlink.telemetry_more import MoreTelemetry
 from fcu_sim.physics.rotation import quat_to_euler
 
 PX4_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # v1.14.0 release (as PX4 encodes it)
@@ -60,6 +61,7 @@ class TelemetryBuilder:
             74: self.vfr_hud, 83: self.attitude_target, 85: self.position_target_local_ned,
             148: self.autopilot_version, 49: self.gps_global_origin,
             300: self.protocol_version,
+            **MoreTelemetry(self).builders(),
         }
 
     def register(self, msg_id: int, fn) -> None:
