@@ -60,6 +60,22 @@ def prearm_failure(t: float, user_mode: NavState, est: Estimate | None,
     return ""
 
 
+def mode_refusal(mode: NavState, mission, orbit, manual_ok: bool) -> str:
+    """Why ``mode`` cannot be entered for lack of what it needs ("" if it can), as PX4's
+    mode requirements: MANUAL / STABILIZED / ACRO need RC (none is modelled), POSCTL and
+    ALTCTL manual control input (MANUAL_CONTROL), AUTO.MISSION a mission, ORBIT a
+    DO_ORBIT."""
+    if mode in (NavState.MANUAL, NavState.ACRO, NavState.STABILIZED):
+        return f"{mode.name} not available without RC"
+    if mode in (NavState.POSCTL, NavState.ALTCTL) and not manual_ok:
+        return "no manual control input"
+    if mode == NavState.AUTO_MISSION and not (mission and mission.steps):
+        return "no mission"
+    if mode == NavState.ORBIT and orbit is None:
+        return "no orbit (send DO_ORBIT)"
+    return ""
+
+
 def setpoint_acceptable(sp: TrajectorySetpoint | AttitudeSetpoint) -> bool:
     """Whether the commander may store offboard set-point ``sp``: a trajectory set-point
     with every axis set and no infinity (NaN is "not set"); an attitude set-point with a

@@ -23,7 +23,9 @@ from fcu_sim.failsafe import Action
 from fcu_sim.flight_tasks import AttitudeSetpoint, FlightTasks
 from fcu_sim.geofence import Geofence
 from fcu_sim.land_detector import LandDetector
+from fcu_sim.manual_control import ManualTask, Sticks
 from fcu_sim.mission import MissionExecutor
+from fcu_sim.orbit import Orbit
 from learnfly.px4 import LandedState, NavState, ParamStore
 
 
@@ -67,6 +69,9 @@ class Commander(FlightTasks):
         self.mission: MissionExecutor | None = None  # the uploaded mission (AUTO.MISSION)
         self.cruise = math.nan  # DO_CHANGE_SPEED (command or mission item), m/s
         self.rally_points: list[np.ndarray] = []  # uploaded rally points, NED (AUTO.RTL)
+        self.manual: Sticks | None = None  # the latest MANUAL_CONTROL (POSCTL, ALTCTL)
+        self.manual_task = ManualTask()
+        self.orbit_task: Orbit | None = None  # DO_ORBIT
 
     @property
     def landed_state(self) -> LandedState:
@@ -123,15 +128,13 @@ class Commander(FlightTasks):
 
     def set_mode(self, mode: NavState, t: float) -> tuple[bool, str]:
         """Request a mode; returns (accepted, reason). Refusals are temporary (PX4)."""
-        no_mission = mode == NavState.AUTO_MISSION and not (self.mission and self.mission.steps)
-        if mode in (NavState.MANUAL, NavState.ALTCTL, NavState.ACRO,
-                    NavState.STABILIZED) or no_mission:
-            reason = "no mission" if no_mission else f"{mode.name} not available without RC"
+        reason = checks.mode_refusal(mode, self.mission, self.orbit_task, self.manual_ok(t))
+        if reason:
             self.say(f"Switching to {mode.name} is not possible: {reason}", 3)
             return False, reason
         est = self._est
-        needs_pos = mode in (NavState.POSCTL, NavState.AUTO_LOITER, NavState.AUTO_TAKEOFF,
-                             NavState.AUTO_RTL, NavState.AUTO_MISSION)
+        needs_pos = mode in (NavState.POSCTL, NavState.ALTCTL, NavState.AUTO_LOITER,
+                             NavState.AUTO_TAKEOFF, NavState.AUTO_RTL, NavState.AUTO_MISSION)
         if needs_pos and (est is None or not est.position_valid):
             self.say(f"Switching to {mode.name} denied: no local position", 3)
             return False, "no local position"
@@ -182,6 +185,26 @@ class Commander(FlightTasks):
         self._auto_sp_pos = pos.copy()
         return True, "accepted"
 
+    def orbit(self, t: float, orbit: Orbit) -> tuple[bool, str]:
+        """DO_ORBIT: fly to the circle, then around it (:mod:`fcu_sim.orbit`)."""
+        if not self.armed or self.landed_state == LandedState.ON_GROUND:
+            return False, "not flying"
+        self.orbit_task = orbit
+        self.user_mode, self.failsafe = NavState.ORBIT, False
+        self._enter(NavState.ORBIT, t)
+        return True, "accepted"
+
+    def manual_input(self, t: float, sticks: Sticks) -> bool:
+        """MANUAL_CONTROL (ignored when ``COM_RC_IN_MODE`` is 0 RC only or 4 disabled)."""
+        if int(self.params["COM_RC_IN_MODE"]) in (0, 4):
+            return False
+        self.manual = sticks
+        return True
+
+    def manual_ok(self, t: float) -> bool:
+        """Manual control input newer than ``COM_RC_LOSS_T``."""
+        return self.manual is not None and t - self.manual.t <= self.params["COM_RC_LOSS_T"]
+
     def offboard_setpoint(self, t: float, sp: TrajectorySetpoint | AttitudeSetpoint) -> bool:
         """Store an offboard set-point (a keep-alive in any mode). Invalid ones are refused."""
         if not checks.setpoint_acceptable(sp):
@@ -206,7 +229,7 @@ class Commander(FlightTasks):
             return None
         self._failsafes(t, est)
         sp = self._setpoint(t, est)
-        wants_takeoff = self._wants_takeoff(est, sp)
+        wants_takeoff = self._wants_takeoff(est, sp, t)
         if self.land_detector.update(t, est.position, est.velocity, est.velocity_valid,
                                      float(self.home[2]), self.nav_state, self._last_thrust,
                                      wants_takeoff):
@@ -221,6 +244,8 @@ class Commander(FlightTasks):
 
     def prearm_failure(self, t: float) -> str:
         """Why arming would be refused now ("" if it would not)."""
+        if self.user_mode in (NavState.POSCTL, NavState.ALTCTL) and not self.manual_ok(t):
+            return "no manual control input"
         return checks.prearm_failure(t, self.user_mode, self._est, self.offboard_sp,
                                      self.offboard_sp_time, self.geofence_breached)
 
@@ -258,7 +283,9 @@ class Commander(FlightTasks):
             offboard_sp_time=self.offboard_sp_time, active=self.failsafe,
             hold_until=self._failsafe_hold_until,
             geofence_contains=None if self.geofence is None else self._fence_ok(est),
-            geofence_breached=self.geofence_breached), self.params)
+            geofence_breached=self.geofence_breached,
+            manual_lost=self.nav_state in (NavState.POSCTL, NavState.ALTCTL)
+            and not self.manual_ok(t)), self.params)
         for severity, text in d.messages:
             self.say(text, severity)
         if d.geofence_breached is not None:
@@ -282,4 +309,4 @@ class Commander(FlightTasks):
 
 
 _AUTO_TRANSIENT = (NavState.AUTO_LAND, NavState.AUTO_TAKEOFF, NavState.AUTO_RTL,
-                   NavState.DESCEND, NavState.AUTO_MISSION)
+                   NavState.DESCEND, NavState.AUTO_MISSION, NavState.ORBIT)

@@ -21,7 +21,8 @@ SEV_WARNING = 4  # MAV_SEVERITY_WARNING
 
 # modes that fly on the estimated position (an offboard stream of position set-points too)
 POSITION_MODES = (NavState.AUTO_LOITER, NavState.POSCTL, NavState.AUTO_RTL,
-                  NavState.AUTO_TAKEOFF, NavState.AUTO_LAND, NavState.AUTO_MISSION)
+                  NavState.AUTO_TAKEOFF, NavState.AUTO_LAND, NavState.AUTO_MISSION,
+                  NavState.ORBIT)
 
 
 class Action(enum.Enum):
@@ -49,6 +50,7 @@ class Situation:
     hold_until: float  # end of the current failsafe hold (inf: none)
     geofence_contains: bool | None  # the estimate is inside the fence (None: no fence)
     geofence_breached: bool  # the previous tick's breach flag
+    manual_lost: bool = False  # in POSCTL / ALTCTL without manual input for COM_RC_LOSS_T
 
 
 @dataclass(frozen=True)
@@ -94,6 +96,8 @@ def evaluate(s: Situation, params: ParamStore) -> Decision:
         if fence.action is not Action.NONE:
             return fence
         messages, breached = fence.messages, fence.geofence_breached
+    if s.manual_lost and s.flying:
+        return _manual_loss(params, messages, breached)
     if s.nav_state == NavState.OFFBOARD and s.t - s.offboard_sp_time > params["COM_OF_LOSS_T"]:
         return _offboard_loss(s, params, messages + (
             (SEV_CRITICAL, "Failsafe: offboard set-points lost"),), breached)
@@ -128,6 +132,24 @@ def _geofence(s: Situation, params: ParamStore) -> Decision:
     return Decision(Action.HOLD_THEN_LAND, said + (
         (SEV_CRITICAL, "Failsafe: geofence, holding then landing"),),
         hold_until=s.t + params["COM_FAIL_ACT_T"], geofence_breached=True)
+
+
+def _manual_loss(params: ParamStore, messages: tuple[tuple[int, str], ...],
+                 breached: bool | None) -> Decision:
+    """No MANUAL_CONTROL for ``COM_RC_LOSS_T`` in POSCTL / ALTCTL: ``NAV_RCL_ACT`` 1 hold,
+    2 return, 3 land, 5 terminate, 6 disarm (lockdown); 0 (disabled) holds as well, since
+    the manual modes cannot fly on without sticks."""
+    action = int(params["NAV_RCL_ACT"])
+    said = messages + ((SEV_CRITICAL, "Failsafe: manual control lost"),)
+    if action == 2:
+        return Decision(Action.RTL, said, geofence_breached=breached)
+    if action == 3:
+        return Decision(Action.LAND, said, geofence_breached=breached)
+    if action in (5, 6):
+        return Decision(Action.TERMINATE, said, reason="manual control loss",
+                        geofence_breached=breached)
+    return Decision(Action.HOLD_THEN_LAND, said, hold_until=math.inf,
+                    geofence_breached=breached)
 
 
 def _offboard_loss(s: Situation, params: ParamStore, messages: tuple[tuple[int, str], ...],

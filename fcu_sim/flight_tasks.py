@@ -15,6 +15,8 @@ import numpy as np
 
 from fcu_sim.control.auto_trajectory import auto_step
 from fcu_sim.control.position import TrajectorySetpoint
+from fcu_sim.manual_control import Sticks
+from fcu_sim.orbit import ON_CIRCLE
 from fcu_sim.physics.rotation import euler_to_quat
 from learnfly.px4 import LandedState, NavState
 
@@ -52,13 +54,17 @@ class FlightTasks:
         est = self._est
         pos = self._position().copy()
         yaw = est.yaw if est is not None else 0.0
-        if mode in (NavState.AUTO_LOITER, NavState.POSCTL):
+        if mode in (NavState.AUTO_LOITER, NavState.POSCTL, NavState.ALTCTL, NavState.ORBIT):
             vel = est.velocity if est is not None else np.zeros(3)
             brake = vel * np.linalg.norm(vel) / (2.0 * self.params["MPC_ACC_HOR"])
             self._target = pos + brake if self.geofence is None else \
                 self.geofence.clip(pos + brake)  # never hold outside the fence
             self._target_yaw = yaw
             self._auto_sp_pos = pos.copy()
+            self.manual_task.reset(yaw)
+            if mode == NavState.ORBIT:  # first to the nearest point of the circle
+                self._target = self.orbit_task.approach_point(pos)
+                self.orbit_task.on_circle = False
         elif mode == NavState.AUTO_TAKEOFF:
             if self._target is None or self._target[2] >= pos[2]:
                 self._target = pos.copy()
@@ -94,11 +100,16 @@ class FlightTasks:
             return sp
         if mode == NavState.AUTO_MISSION:
             return self._mission_sp(t, est)
+        if mode in (NavState.POSCTL, NavState.ALTCTL):
+            sticks = self.manual if self.manual_ok(t) else Sticks(0.0, 0.0, 0.0, 0.0, t)
+            return self.manual_task.setpoint(sticks, est.position, est.velocity, self.params,
+                                             1.0 / self.outer_hz, mode == NavState.ALTCTL)
+        if mode == NavState.ORBIT:
+            return self._orbit_sp(t, est)
         if mode == NavState.DESCEND:
             return AttitudeSetpoint(euler_to_quat(0.0, 0.0, self._target_yaw),
                                     0.9 * self.params["MPC_THR_HOVER"])
-        if mode in (NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.POSCTL,
-                    NavState.AUTO_RTL):
+        if mode in (NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.AUTO_RTL):
             sp = self._auto_track(t)
             if mode == NavState.AUTO_TAKEOFF and abs(est.position[2] - self._target[2]) < 0.05:
                 self.nav_state = self.user_mode = NavState.AUTO_LOITER
@@ -127,6 +138,15 @@ class FlightTasks:
         self._target_yaw = d.yaw if math.isfinite(d.yaw) else self._target_yaw
         return self._auto_track(t)
 
+    def _orbit_sp(self, t: float, est: Estimate) -> TrajectorySetpoint:
+        """ORBIT: the auto set-point to the circle, then along it (:mod:`fcu_sim.orbit`)."""
+        o = self.orbit_task
+        if not o.on_circle:
+            sp = self._auto_track(t)
+            o.on_circle = bool(np.linalg.norm(est.position - self._target) < ON_CIRCLE)
+            return sp
+        return o.setpoint(est.position, 1.0 / self.outer_hz)
+
     def _auto_track(self, t: float) -> TrajectorySetpoint:
         """The auto modes' moving set-point (:func:`fcu_sim.control.auto_trajectory.auto_step`)."""
         if self._auto_sp_pos is None:
@@ -136,7 +156,7 @@ class FlightTasks:
         self._auto_sp_pos = sp.position.copy()
         return sp
 
-    def _wants_takeoff(self, est: Estimate, sp) -> bool:
+    def _wants_takeoff(self, est: Estimate, sp, t: float) -> bool:
         if self.nav_state == NavState.AUTO_TAKEOFF:
             return True
         if isinstance(sp, AttitudeSetpoint):
@@ -147,7 +167,10 @@ class FlightTasks:
             up_v = np.isfinite(sp.velocity[2]) and sp.velocity[2] < -0.1
             up_a = np.isfinite(sp.acceleration[2]) and sp.acceleration[2] < -0.1
             return bool(above or up_v or up_a)
-        if self.nav_state in (NavState.AUTO_LOITER, NavState.POSCTL, NavState.AUTO_MISSION) \
+        if self.nav_state in (NavState.POSCTL, NavState.ALTCTL):  # throttle stick up
+            return bool(self.manual_ok(t) and self.manual.throttle
+                        > self.params["MPC_HOLD_DZ"])
+        if self.nav_state in (NavState.AUTO_LOITER, NavState.AUTO_MISSION) \
                 and self._target is not None:
             return bool(self._target[2] < est.position[2] - 0.2)
         return False

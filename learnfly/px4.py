@@ -26,6 +26,7 @@ class NavState(enum.IntEnum):
     MANUAL = 1
     ALTCTL = 2
     POSCTL = 3
+    ORBIT = 3_1  # POSCTL sub-mode 1 (PX4_CUSTOM_SUB_MODE_POSCTL_ORBIT), entered by DO_ORBIT
     AUTO_TAKEOFF = 4_2
     AUTO_LOITER = 4_3
     AUTO_MISSION = 4_4

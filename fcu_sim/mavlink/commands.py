@@ -12,6 +12,7 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
+from fcu_sim.mavlink import commands_more
 from fcu_sim.mavlink.streams import UNCONFIGURABLE
 from learnfly.px4 import NavState
 
@@ -145,4 +146,5 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         return ACCEPTED, ep.send_message_now(148, link, t, wall)
     if command == mav.MAV_CMD_REQUEST_PROTOCOL_VERSION:
         return ACCEPTED, ep.send_message_now(300, link, t, wall)
-    return UNSUPPORTED, []
+    more = commands_more.run(ep, command, p, link, t, wall)
+    return (UNSUPPORTED, []) if more is None else more

@@ -173,6 +173,23 @@ class Endpoint:
         msg = self._build(msg_id, t, wall)
         return [] if msg is None else [(link, msg)]
 
+    def reboot(self, t: float) -> None:
+        """PREFLIGHT_REBOOT_SHUTDOWN on the ground: the commander starts afresh (disarmed,
+        default mode, home where the vehicle stands), the streams return to their default
+        rates; parameters and the stored mission, fence and rally plans persist (PX4 keeps
+        them in its parameter file and dataman)."""
+        cmd = self.sim.commander
+        fence, rally, mission = cmd.geofence, cmd.rally_points, cmd.mission
+        est = self.sim.estimate
+        home = np.array(est.position, dtype=float) if est.position_valid else cmd.home
+        cmd.__init__(cmd.params, cmd.outer_hz, home, fence)
+        cmd.rally_points, cmd.mission = rally, mission
+        if mission is not None:
+            mission.set_current(0)
+        self.schedules = {name: StreamSchedule(s.kind) for name, s in self.schedules.items()}
+        self.events.append(f"reboot at t = {t:.3f} s")
+        cmd.say("Reboot: vehicle re-initialised", 6)
+
     @property
     def origin(self) -> GeodeticOrigin:
         """The geodetic origin of the local frame (``cfg.origin`` until

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 from pymavlink.dialects.v20 import common as mav
 
 from fcu_sim.control.position import TrajectorySetpoint
+from fcu_sim.manual_control import Sticks
 from fcu_sim.mavlink import setpoints
 
 if TYPE_CHECKING:
@@ -73,6 +74,20 @@ def on_set_attitude_target(ep: Endpoint, msg, link: str, t: float, wall: float) 
     return []
 
 
+# -- sticks
+def on_manual_control(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """MANUAL_CONTROL (QGC's virtual joystick, MAVSDK ManualControl): the sticks of
+    POSCTL / ALTCTL, mapped as PX4 (:mod:`fcu_sim.manual_control`)."""
+    if msg.target not in (0, ep.cfg.sysid):
+        return []
+    sticks = Sticks.from_mavlink(msg.x, msg.y, msg.z, msg.r, t)
+    if ep.sim.commander.manual_input(t, sticks):
+        ep.counters["manual_control"] += 1
+    else:
+        ep.refuse(t, "Manual control", "COM_RC_IN_MODE does not take MAVLink input")
+    return []
+
+
 # -- external vision
 def _vision(ep: Endpoint, sample, reason: str, t: float) -> None:
     if sample is None:
@@ -123,4 +138,5 @@ HANDLERS = {
     "SET_ATTITUDE_TARGET": on_set_attitude_target,
     "VISION_POSITION_ESTIMATE": on_vision_position_estimate,
     "ODOMETRY": on_odometry,
+    "MANUAL_CONTROL": on_manual_control,
 }
