@@ -12,7 +12,7 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from fcu_sim.mavlink import commands_more
+from fcu_sim.mavlink import commands_more, modes
 from fcu_sim.mavlink.streams import UNCONFIGURABLE
 from learnfly.px4 import NavState
 
@@ -128,7 +128,7 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         if math.isfinite(msg_id) and int(msg_id) in UNCONFIGURABLE:
             return FAILED, []  # PX4: the heartbeat interval cannot be changed nor turned off
         if not (math.isfinite(msg_id) and math.isfinite(interval)) or \
-                not ep.telemetry.known(int(msg_id)) or msg_id in (148, 300):
+                not ep.telemetry.known(int(msg_id)) or msg_id in (148, 300, 397):
             return UNSUPPORTED, []
         sched = ep.schedules[link]
         return (ACCEPTED if sched.set_interval(int(msg_id), interval, t) else DENIED), []
@@ -139,6 +139,9 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         msg = mav.MAVLink_message_interval_message(int(p[0]), sched.interval_us(int(p[0])))
         return ACCEPTED, [(link, msg)]
     if command == mav.MAV_CMD_REQUEST_MESSAGE:
+        if math.isfinite(p[0]) and int(p[0]) == modes.AVAILABLE_MODES_ID:
+            out = modes.available_modes(int(p[1]) if math.isfinite(p[1]) else 0)
+            return (ACCEPTED if out else DENIED), [(link, m) for m in out]
         if not math.isfinite(p[0]) or not ep.telemetry.known(int(p[0])):
             return UNSUPPORTED, []
         return ACCEPTED, ep.send_message_now(int(p[0]), link, t, wall)

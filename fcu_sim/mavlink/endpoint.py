@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from fcu_sim.mavlink import mission_protocol, offboard, services
+from fcu_sim.mavlink import ftp, mission_protocol, modes, offboard, services
 from fcu_sim.mavlink.commands import run_command, set_mode
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from fcu_sim.mavlink.streams import StreamSchedule
@@ -58,6 +58,10 @@ class Endpoint:
         self.telemetry = TelemetryBuilder(sim, config.origin, config.instance)
         self.missions = mission_protocol.MissionManager()
         self.telemetry.register(42, lambda t, wall: mission_protocol.mission_current(self, t))
+        self.telemetry.register(modes.CURRENT_MODE_ID,
+                                lambda t, wall: modes.current_mode(self.sim.commander))
+        self.telemetry.register(397, lambda t, wall: services.component_metadata(self, t))
+        self.ftp = ftp.FtpServer()
         self.counters: Counter[str] = Counter()
         self._last_refusal_text: dict[str, float] = {}
         self.last_param_list: dict[str, float] = {}
@@ -217,6 +221,7 @@ _HANDLERS = {
     **services.HANDLERS,
     **mission_protocol.HANDLERS,
     **offboard.HANDLERS,
+    "FILE_TRANSFER_PROTOCOL": ftp.on_file_transfer_protocol,
     "COMMAND_LONG": Endpoint.on_command_long,
     "COMMAND_INT": Endpoint.on_command_int,
     "SET_MODE": Endpoint.on_set_mode,

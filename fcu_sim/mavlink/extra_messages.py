@@ -57,3 +57,46 @@ class ProtocolVersionMessage(mav.MAVLink_message):
 def register() -> None:
     """Teach pymavlink's decoder PROTOCOL_VERSION (idempotent)."""
     mav.mavlink_map.setdefault(PROTOCOL_VERSION_ID, ProtocolVersionMessage)
+
+
+COMPONENT_METADATA_ID = 397
+COMPONENT_METADATA_CRC_EXTRA = 182  # from the XML definition (pymavlink mavparse)
+
+
+class ComponentMetadataMessage(mav.MAVLink_message):
+    """COMPONENT_METADATA (#397, ``common.xml``): time_boot_ms, file_crc and the URI of the
+    "general" metadata file (``mftp://...``). 108 bytes on the wire."""
+
+    id = COMPONENT_METADATA_ID
+    msgname = "COMPONENT_METADATA"
+    fieldnames = ["time_boot_ms", "file_crc", "uri"]
+    ordered_fieldnames = fieldnames
+    fieldtypes = ["uint32_t", "uint32_t", "char"]
+    fielddisplays_by_name: dict[str, str] = {}
+    fieldenums_by_name: dict[str, str] = {}
+    fieldunits_by_name: dict[str, str] = {"time_boot_ms": "ms"}
+    native_format = bytearray(b"<IIc")
+    orders = [0, 1, 2]
+    lengths = [1, 1, 1]
+    array_lengths = [0, 0, 100]
+    crc_extra = COMPONENT_METADATA_CRC_EXTRA
+    unpacker = struct.Struct("<II100s")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_boot_ms: int, file_crc: int, uri: bytes | str):
+        mav.MAVLink_message.__init__(self, self.id, self.msgname)
+        self._fieldnames = self.fieldnames
+        self._instance_field = None
+        self._instance_offset = -1
+        self.time_boot_ms, self.file_crc = time_boot_ms, file_crc
+        self.uri = uri.encode() if isinstance(uri, str) else uri
+
+    def pack(self, mav_: mav.MAVLink, force_mavlink1: bool = False) -> bytes:
+        payload = self.unpacker.pack(self.time_boot_ms, self.file_crc, self.uri)
+        return self._pack(mav_, self.crc_extra, payload, force_mavlink1=force_mavlink1)
+
+
+def register_component_metadata(dialect=mav) -> None:
+    """Teach a pymavlink dialect's decoder COMPONENT_METADATA (idempotent)."""
+    dialect.mavlink_map.setdefault(COMPONENT_METADATA_ID, ComponentMetadataMessage)

@@ -1,6 +1,7 @@
 """The endpoint's MAVLink services that do not fly the vehicle: PING and TIMESYNC, the
-parameter protocol, MAVLink FTP (not emulated: NAK), SET_GPS_GLOBAL_ORIGIN and
-SETUP_SIGNING (ignored); the mission protocol is :mod:`.mission_protocol`. Handlers of
+parameter protocol, COMPONENT_METADATA, the log protocol (no logs), SET_GPS_GLOBAL_ORIGIN
+and SETUP_SIGNING (ignored); the mission protocol is :mod:`.mission_protocol`, MAVLink
+FTP :mod:`.ftp`. Handlers of
 :class:`fcu_sim.mavlink.endpoint.Endpoint`: ``handler(ep, msg, link, t, wall) -> Out``,
 PX4's rules (``docs/fcu_sim.md``).
 """
@@ -8,11 +9,14 @@ PX4's rules (``docs/fcu_sim.md``).
 from __future__ import annotations
 
 import math
+import zlib
 from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mav
 
+from fcu_sim.mavlink import ftp
 from fcu_sim.mavlink import params as pcodec
+from fcu_sim.mavlink.extra_messages import ComponentMetadataMessage
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from learnfly.px4 import LandedState, ParamError
 
@@ -92,24 +96,26 @@ def on_param_set(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
     return [(None, _param_value(ep, name))]  # echo on every link, as PX4
 
 
-def on_file_transfer_protocol(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """MAVLink FTP is not emulated: NAK every request with FileNotFound (10), so that
-    clients that try it first (MAVProxy's parameter download) fall back at once."""
-    if msg.target_system not in (0, ep.cfg.sysid):
+def component_metadata(ep: Endpoint, t: float):
+    """COMPONENT_METADATA: the URI and CRC of the "general" metadata file on MAVLink FTP."""
+    general = ftp.files(ep)["/etc/extras/component_general.json"]
+    return ComponentMetadataMessage(int(t * 1e3) & 0xFFFFFFFF, zlib.crc32(general),
+                                    ftp.GENERAL_URI)
+
+
+def on_log_request_list(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """LOG_REQUEST_LIST: fcu-sim writes no onboard log (the GCS records the MCAP), so the
+    answer is PX4's for an empty log directory: one LOG_ENTRY with num_logs = 0."""
+    if not ep.for_us(msg):
         return []
-    req = bytes(msg.payload)
-    if len(req) < 12 or req[3] == 129:
+    return [(link, mav.MAVLink_log_entry_message(0, 0, 0, 0, 0))]
+
+
+def on_log_request_data(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
+    """LOG_REQUEST_DATA of a log that does not exist: LOG_DATA with count 0 (PX4)."""
+    if not ep.for_us(msg):
         return []
-    seq = (int.from_bytes(req[0:2], "little") + 1) & 0xFFFF
-    nak = bytearray(251)
-    nak[0:2] = seq.to_bytes(2, "little")
-    nak[2] = req[2]  # session
-    nak[3] = 129  # NAK
-    nak[4] = 1  # size
-    nak[5] = req[3]  # the request's opcode
-    nak[12] = 10  # MAV_FTP_ERR_FILENOTFOUND
-    return [(link, mav.MAVLink_file_transfer_protocol_message(
-        0, msg.get_srcSystem(), msg.get_srcComponent(), list(nak)))]
+    return [(link, mav.MAVLink_log_data_message(msg.id, msg.ofs, 0, [0] * 90))]
 
 
 # -- the geodetic origin
@@ -141,7 +147,8 @@ HANDLERS = {
     "PARAM_REQUEST_LIST": on_param_request_list,
     "PARAM_REQUEST_READ": on_param_request_read,
     "PARAM_SET": on_param_set,
-    "FILE_TRANSFER_PROTOCOL": on_file_transfer_protocol,
+    "LOG_REQUEST_LIST": on_log_request_list,
+    "LOG_REQUEST_DATA": on_log_request_data,
     "SETUP_SIGNING": on_setup_signing,
     "SET_GPS_GLOBAL_ORIGIN": on_set_gps_global_origin,
 }

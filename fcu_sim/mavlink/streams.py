@@ -40,6 +40,7 @@ DEFAULT_RATES: dict[int, tuple[str, float, float]] = {
     105: ("HIGHRES_IMU", 50.0, 0.0),
     331: ("ODOMETRY", 30.0, 0.0),
     111: ("TIMESYNC", 10.0, 0.0),  # autopilot-initiated requests (tc1 = 0)
+    436: ("CURRENT_MODE", 0.5, 0.5),  # PX4 v1.15 (standard modes); also requestable
 }
 # PX4 refuses to change these (MavlinkReceiver::set_message_interval: PX4_ERROR -> FAILED)
 UNCONFIGURABLE = {0: "HEARTBEAT"}

@@ -29,7 +29,8 @@ CAPABILITIES = (
     | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
     | mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     | mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | mav.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
-)  # honest: each is implemented (fence and rally as transfers; the arena box is the fence)
+    | mav.MAV_PROTOCOL_CAPABILITY_FTP
+)  # honest: each is implemented (FTP read-only, fence and rally enforced)
 _AUTO_FLAGS = (mav.MAV_MODE_FLAG_AUTO_ENABLED | mav.MAV_MODE_FLAG_GUIDED_ENABLED
                | mav.MAV_MODE_FLAG_STABILIZE_ENABLED)
 _MANUAL_FLAGS = mav.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | mav.MAV_MODE_FLAG_STABILIZE_ENABLED

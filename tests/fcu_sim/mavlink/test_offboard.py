@@ -169,9 +169,13 @@ def test_mode_change_acks(fcu_sim):
     assert c.command(22, NAN, NAN, NAN, NAN, NAN, NAN, NAN).result == 1  # disarmed takeoff
     take_off(c, 1.5)
     assert c.command(400, 0).result == 1  # disarm in the air: TEMPORARILY_REJECTED
-    assert c.set_mode(3).result == 0  # POSCTL
+    assert c.set_mode(3).result == 1  # POSCTL without manual input: TEMPORARILY_REJECTED
+    sticks = Streamer(lambda: c.mav.manual_control_send(c.sysid, 0, 0, 500, 0, 0))
+    time.sleep(0.2)  # centred sticks
+    assert c.set_mode(3).result == 0  # POSCTL with them
     assert c.wait(lambda m: m.custom_mode == 3 << 16, 5.0)
     assert c.set_mode(4, 3).result == 0  # Hold
+    sticks.stop()
     home = c.recv("HOME_POSITION", 5.0)
     ack = c.command(192, -1, 1, 0, NAN, home.latitude * 1e-7 + 1e-5, home.longitude * 1e-7,
                     NAN)

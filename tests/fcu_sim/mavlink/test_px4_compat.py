@@ -140,7 +140,7 @@ def test_parameters_a_client_reads_are_answered(ep):
         out = ep.handle(_msg(mav.MAVLink_param_request_read_message, 1, 1, name.encode(), -1),
                         "api", 0.0, 0.0)
         assert out and pcodec.param_id(out[0][1].param_id) == name, name
-    assert len(ep.sim.params.names) == 100
+    assert len(ep.sim.params.names) == 109
 
 
 def test_do_change_speed_sets_the_cruise_speed_of_a_reposition(ep):
