@@ -221,8 +221,8 @@ class Commander(FlightTasks):
         self._est = est
         self._last_thrust = thrust_sp
         if not self.armed:
-            if self.geofence is not None and est.position_valid:  # for the pre-arm check
-                self.geofence_breached = not self.geofence.contains(est.position)
+            if self.fence_active() and est.position_valid:  # for the pre-arm check
+                self.geofence_breached = not self.inside_fence(est.position)
             return None
         self._auto_disarm(t)
         if not self.armed:
@@ -252,12 +252,30 @@ class Commander(FlightTasks):
     def _offboard_refusal(self, t: float) -> str:
         return checks.offboard_refusal(t, self.offboard_sp, self.offboard_sp_time, self._est)
 
+    def fence_active(self) -> bool:
+        """A geofence, or PX4's distance limits (``GF_MAX_HOR_DIST``, ``GF_MAX_VER_DIST``)."""
+        return self.geofence is not None or self.params["GF_MAX_HOR_DIST"] > 0 or \
+            self.params["GF_MAX_VER_DIST"] > 0
+
+    def inside_fence(self, position) -> bool:
+        """Inside the geofence (if any), within ``GF_MAX_HOR_DIST`` of home horizontally and
+        ``GF_MAX_VER_DIST`` above it (0: no limit), as PX4's ``Geofence::checkAll``."""
+        p = np.asarray(position, dtype=float)
+        if not np.all(np.isfinite(p)):
+            return False
+        if self.geofence is not None and not self.geofence.contains(p):
+            return False
+        hor, ver = self.params["GF_MAX_HOR_DIST"], self.params["GF_MAX_VER_DIST"]
+        if hor > 0 and float(np.linalg.norm(p[:2] - self.home[:2])) > hor:
+            return False
+        return not (ver > 0 and float(self.home[2] - p[2]) > ver)
+
     def _fence_ok(self, est: Estimate) -> bool:
         """Inside the fence, and (``GF_PREDICT``) so is where braking would stop."""
-        if not self.geofence.contains(est.position):
+        if not self.inside_fence(est.position):
             return False
-        return not int(self.params["GF_PREDICT"]) or self.geofence.contains(
-            self.geofence.predicted(est.position, est.velocity, self.params["MPC_ACC_HOR"]))
+        return not int(self.params["GF_PREDICT"]) or self.inside_fence(
+            Geofence.predicted(est.position, est.velocity, self.params["MPC_ACC_HOR"]))
 
     def _auto_disarm(self, t: float) -> None:
         p = self.params
@@ -282,7 +300,7 @@ class Commander(FlightTasks):
             offboard_position_setpoints=isinstance(self.offboard_sp, TrajectorySetpoint),
             offboard_sp_time=self.offboard_sp_time, active=self.failsafe,
             hold_until=self._failsafe_hold_until,
-            geofence_contains=None if self.geofence is None else self._fence_ok(est),
+            geofence_contains=self._fence_ok(est) if self.fence_active() else None,
             geofence_breached=self.geofence_breached,
             manual_lost=self.nav_state in (NavState.POSCTL, NavState.ALTCTL)
             and not self.manual_ok(t)), self.params)

@@ -18,6 +18,8 @@ import numpy as np
 
 from fcu_sim.geofence import CLIP_INSET, Geofence
 
+MARCH_STEP, MARCH_STEPS = 0.01, 50  # m, count: the search inwards from a vertex
+
 
 @dataclass(frozen=True)
 class Zone:
@@ -64,6 +66,27 @@ class Zone:
             s = float(np.clip(np.dot(ne - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
             normal = np.array([-ab[1], ab[0]]) / max(float(np.linalg.norm(ab)), 1e-12)
             out.append((a + s * ab, normal))
+        return out
+
+    def boundary_samples(self, step: float = 0.05) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Points every ``step`` metres along the boundary, with their unit normals (the
+        clip's candidates where zones meet and the nearest boundary point will not do)."""
+        out = []
+        if not self.vertices:
+            c = np.asarray(self.center)
+            n = max(8, int(2 * np.pi * self.radius / step))
+            for a in np.linspace(0, 2 * np.pi, n, endpoint=False):
+                u = np.array([np.cos(a), np.sin(a)])
+                out.append((c + self.radius * u, u))
+            return out
+        v = np.asarray(self.vertices, dtype=float)
+        for k in range(len(v)):
+            a, b = v[k - 1], v[k]
+            ab = b - a
+            length = max(float(np.linalg.norm(ab)), 1e-12)
+            normal = np.array([-ab[1], ab[0]]) / length
+            for s in np.linspace(0, 1, max(2, int(length / step)) + 1):
+                out.append((a + s * ab, normal))
         return out
 
     def distance_outside(self, ne: np.ndarray) -> float:
@@ -115,7 +138,7 @@ class ZoneFence:
             return q
         best, best_d = q, np.inf
         for z in self.zones:
-            for b, normal in z.boundary_points(q[:2]):
+            for b, normal in z.boundary_points(q[:2]) + z.boundary_samples():
                 for sign in (1.0, -1.0):
                     c = q.copy()
                     c[:2] = b + sign * inset * normal
@@ -124,6 +147,21 @@ class ZoneFence:
                     d = float(np.linalg.norm(c - p))
                     if d < best_d and self._deep_inside(c, 0.5 * inset):
                         best, best_d = c, d
+        for z in self.zones:  # near a vertex: from each vertex a little towards the centre
+            if not (z.inclusion and z.vertices):
+                continue
+            v = np.asarray(z.vertices, dtype=float)
+            centre = v.mean(axis=0)
+            for vert in v:
+                u = (centre - vert) / max(float(np.linalg.norm(centre - vert)), 1e-9)
+                for k in range(1, MARCH_STEPS + 1):
+                    c = q.copy()
+                    c[:2] = vert + u * k * MARCH_STEP
+                    if self._deep_inside(c, 0.5 * inset):
+                        d = float(np.linalg.norm(c - p))
+                        if d < best_d:
+                            best, best_d = c, d
+                        break
         return best
 
     def _deep_inside(self, p: np.ndarray, inset: float) -> bool:

@@ -113,9 +113,8 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         return ACCEPTED, []
     if command == mav.MAV_CMD_DO_REPOSITION:
         target = ep.target_from_geodetic(p[4], p[5], p[6])
-        fence = cmd.geofence
         full = np.where(np.isfinite(target), target, ep.sim.estimate.position)
-        if fence is not None and not fence.contains(full):  # PX4 navigator: not flown
+        if cmd.fence_active() and not cmd.inside_fence(full):  # PX4 navigator: not flown
             cmd.say("Reposition is outside geofence", 2)
             return DENIED, []
         yaw = math.radians(p[3]) if math.isfinite(p[3]) else math.nan

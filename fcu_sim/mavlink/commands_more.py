@@ -60,12 +60,11 @@ def _orbit(ep, p, link, t, wall):
     yaw_b = int(p[2]) if math.isfinite(p[2]) and 0 <= p[2] <= 4 else 0
     o = Orbit.make(center[:2], radius, p[1], center[2], yaw_b, float(est.yaw),
                    float(cmd.params["MPC_ACC_HOR"]))
-    fence = cmd.geofence
-    if fence is not None:
+    if cmd.fence_active():
         a = np.linspace(0, 2 * np.pi, ORBIT_CHECK_POINTS, endpoint=False)
         ring = [np.array([*(o.center + abs(o.radius) * np.array([math.cos(x), math.sin(x)])),
                           o.z]) for x in a]
-        if not all(fence.contains(q) for q in ring):
+        if not all(cmd.inside_fence(q) for q in ring):
             cmd.say("Orbit is outside geofence", 2)
             return DENIED, []
     ok, reason = cmd.orbit(t, o)

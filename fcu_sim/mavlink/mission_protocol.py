@@ -216,7 +216,7 @@ def _commit(ep: Endpoint, mission_type: int, items: list) -> None:
 
 def _outside_fence(steps: list[Step], cmd) -> int | None:
     """The seq of the first item whose position is outside the geofence, if any."""
-    if cmd.geofence is None:
+    if not cmd.fence_active():
         return None
     for s in steps:
         if np.all(np.isnan(s.position)):
@@ -224,7 +224,7 @@ def _outside_fence(steps: list[Step], cmd) -> int | None:
         p = np.where(np.isfinite(s.position), s.position, cmd.home)
         if s.relative and math.isfinite(s.position[2]):
             p[2] = cmd.home[2] + s.position[2]
-        if not cmd.geofence.contains(p):
+        if not cmd.inside_fence(p):
             return s.seq
     return None
 

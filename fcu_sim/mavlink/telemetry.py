@@ -122,7 +122,7 @@ class TelemetryBuilder:
         pos_bit = S.MAV_SYS_STATUS_SENSOR_VISION_POSITION if ev else S.MAV_SYS_STATUS_SENSOR_GPS
         present = _SENSORS_BASE | pos_bit | _CONTROLS | S.MAV_SYS_STATUS_PREARM_CHECK
         health = _SENSORS_BASE | _CONTROLS
-        if sim.commander.geofence is not None:
+        if sim.commander.fence_active():
             present |= S.MAV_SYS_STATUS_GEOFENCE
             if not sim.commander.geofence_breached:
                 health |= S.MAV_SYS_STATUS_GEOFENCE

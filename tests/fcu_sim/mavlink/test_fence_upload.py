@@ -110,6 +110,12 @@ def _reposition(c: Client, n: float, e: float, lat_override: float | None = None
     return c.command(192, -1, 1, 0, NAN, lat_override, 0.0, NAN)
 
 
+def _param(c: Client, name: str, value: float) -> None:
+    c.mav.param_set_send(c.sysid, 1, name.encode(), value, 9)
+    echo = c.recv("PARAM_VALUE", 5.0, cond=lambda m: m.param_id == name)
+    assert echo is not None and echo.param_value == value
+
+
 def _hold_until_still(c: Client, timeout: float = 20.0) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -137,6 +143,10 @@ def test_reposition_outside_an_uploaded_fence_is_refused_and_offboard_is_braked(
             text = c.recv("STATUSTEXT", 3.0, cond=lambda m: "Reposition" in statustext(m))
             assert statustext(text) == "Reposition is outside geofence", (n, e, lat)
         worst_reposition = truth.reset()
+        _param(c, "GF_MAX_HOR_DIST", 2.0)  # PX4's distance limit from home, as well
+        ack = _reposition(c, 3.0, 0.0)
+        assert ack is not None and ack.result == 2, ack
+        _param(c, "GF_MAX_HOR_DIST", 0.0)
         ack = _reposition(c, 3.0, 0.0)  # inside: flown
         assert ack is not None and ack.result == 0, ack
         _hold_until_still(c)
