@@ -15,6 +15,11 @@ loop that cannot keep up runs slower instead.
 
     .venv/bin/python benchmarks/mavlink_rates.py                    # speed 1, then a sweep
     .venv/bin/python benchmarks/mavlink_rates.py --speeds 1 4 8 --window 5
+    .venv/bin/python benchmarks/mavlink_rates.py --gcs-table     # GCS link vs PX4 SITL
+
+``--gcs-table`` counts every message on the GCS link of a vehicle on the ground for 10 s
+of sim time (SYSTEM_TIME stamps) and prints each rate beside PX4 v1.14 SITL's default
+(``fcu_sim.mavlink.streams.DEFAULT_RATES``).
 
 The highest speed that keeps up depends on the machine and on its load: the result
 prints the load average beside the numbers.
@@ -114,6 +119,42 @@ def measure(speed: float, instance: int, window: float, vehicle: str) -> dict:
     }
 
 
+def gcs_table(instance: int, span_s: float = 10.0) -> dict[str, tuple[float, float]]:
+    """Measured GCS-link rates (Hz of sim time) beside PX4 SITL's, name -> (measured, px4)."""
+    import socket
+
+    from fcu_sim.mavlink.streams import DEFAULT_RATES
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    cmd = [sys.executable, "-m", "fcu_sim", "--instance", str(instance), "--no-zenoh",
+           "--gcs-port", str(port)]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=245,
+                                          source_component=190)
+        if conn.wait_heartbeat(timeout=30) is None:
+            raise RuntimeError("no heartbeat on the GCS link")
+        start = conn.recv_match(type="SYSTEM_TIME", blocking=True, timeout=5)
+        counts: dict[str, int] = {}
+        while True:
+            m = conn.recv_match(blocking=True, timeout=2.0)
+            if m is None:
+                raise RuntimeError("the GCS link went silent")
+            if m.get_type() == "SYSTEM_TIME" and \
+                    m.time_boot_ms - start.time_boot_ms >= span_s * 1e3:
+                break
+            counts[m.get_type()] = counts.get(m.get_type(), 0) + 1
+        conn.close()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(30)
+    return {name: (counts.get(name, 0) / span_s, gcs) for name, _, gcs in
+            DEFAULT_RATES.values()}
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--vehicle", default="antx")
@@ -123,7 +164,15 @@ def main(argv: list[str] | None = None) -> int:
                    help="re-runs of a speed that slipped (a shared machine has load spikes)")
     p.add_argument("--speeds", type=float, nargs="*",
                    default=[1, 2, 4, 6, 8, 10, 12, 16, 20, 25, 30])
+    p.add_argument("--gcs-table", action="store_true",
+                   help="measure the GCS link's default rates for 10 s beside PX4 SITL's")
     a = p.parse_args(argv)
+    if a.gcs_table:
+        table = gcs_table(a.instance)
+        print(f"{'message':28s} {'measured Hz':>11} {'PX4 SITL Hz':>11}")
+        for name, (hz, px4) in table.items():
+            print(f"{name:28s} {hz:11.1f} {px4:11g}")
+        return 0
     rows = []
     print(f"# load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"{'speed':>6} {'HB Hz':>7} {'LPN Hz':>7} {'HB/wall':>8} {'LPN/wall':>9} "

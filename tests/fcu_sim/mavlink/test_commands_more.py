@@ -1,7 +1,7 @@
 """PX4's second wave of commands and stick input against a real ``fcu-sim`` over UDP
 (pymavlink on the API link): POSCTL refused without MANUAL_CONTROL, then flown with it
 (PX4's stick mapping: half pitch stick is 2.3 m/s forward), centred sticks hold, lost sticks
-trigger ``NAV_RCL_ACT`` (2: return); DO_ORBIT flies a circle (and is DENIED outside the
+trigger ``NAV_RCL_ACT`` (1 here: hold); DO_ORBIT flies a circle (and is DENIED outside the
 fence); DO_SET_HOME; PREFLIGHT_REBOOT_SHUTDOWN refused armed, a reboot on the ground
 re-initialises; motor test refused armed; flight termination stops the motors."""
 
@@ -19,7 +19,6 @@ from tests.fcu_sim.mavlink.mav import HOLD, NAN, Client, Streamer, statustext, t
 INSTANCE = 86
 ORBIT_MODE = (3 << 16) | (1 << 24)
 POSCTL = 3 << 16
-RTL = (4 << 16) | (5 << 24)
 
 
 def _track(c: Client, seconds: float) -> list:
@@ -40,7 +39,8 @@ def _sticks(c: Client, stick: dict):
 
 @pytest.mark.timeout(150)
 def test_sticks_orbit_home_reboot_motor_test_and_termination(fcu_sim):
-    sim = fcu_sim(INSTANCE, "--no-zenoh", "--speed", "2", "--no-gcs-link")
+    sim = fcu_sim(INSTANCE, "--no-zenoh", "--speed", "2", "--no-gcs-link",
+                  "--param", "NAV_RCL_ACT=1")  # stick loss: hold (2, return, is unit-tested)
     c = Client(INSTANCE, port=sim.ports.api)
     try:
         take_off(c, 2.0)
@@ -72,8 +72,7 @@ def test_sticks_orbit_home_reboot_motor_test_and_termination(fcu_sim):
         finally:
             s.stop()
         text = c.recv("STATUSTEXT", 5.0, cond=lambda m: "manual control lost" in statustext(m))
-        assert text is not None and c.wait(lambda m: m.custom_mode == RTL, 5.0)
-        assert c.set_mode(4, 3).result == 0  # Hold again
+        assert text is not None  # NAV_RCL_ACT = 1 (set at start): hold, and fly on
         assert c.wait(lambda m: m.custom_mode == HOLD, 5.0)
 
         ack = c.command(34, 10.0, 1.0, 0, NAN, NAN, NAN, NAN)  # a 10 m orbit: outside

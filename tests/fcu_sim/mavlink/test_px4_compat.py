@@ -166,8 +166,9 @@ def test_do_change_speed_sets_the_cruise_speed_of_a_reposition(ep):
 def test_autopilot_version_capabilities_are_what_is_implemented(ep):
     caps = _cmd(ep, mav.MAV_CMD_REQUEST_MESSAGE, 148)[1][1].capabilities
     for bit in ("MISSION_INT", "MISSION_FLOAT", "MISSION_FENCE", "MISSION_RALLY", "COMMAND_INT",
-                "PARAM_ENCODE_BYTEWISE", "MAVLINK2", "SET_POSITION_TARGET_LOCAL_NED"):
+                "PARAM_ENCODE_BYTEWISE", "MAVLINK2", "SET_POSITION_TARGET_LOCAL_NED", "FTP",
+                "FLIGHT_TERMINATION"):
         assert caps & getattr(mav, f"MAV_PROTOCOL_CAPABILITY_{bit}"), bit
-    for bit in ("FTP", "TERRAIN", "FLIGHT_TERMINATION", "COMPASS_CALIBRATION",
+    for bit in ("TERRAIN", "COMPASS_CALIBRATION",
                 "COMPONENT_IMPLEMENTS_GIMBAL_MANAGER", "PARAM_ENCODE_C_CAST"):
         assert not caps & getattr(mav, f"MAV_PROTOCOL_CAPABILITY_{bit}"), bit
