@@ -113,7 +113,8 @@ def test_type_mask_grid_body_ned_attitude_and_refusals(fcu_sim):
     echo_after(c, stream, lambda: c.position_target(P_IGN | A_IGN | YAW_IGN | RATE_IGN,
                                                     (0, 0, 0), (0.5, 0.0, 0.0), frame=8),
                P_IGN | A_IGN | YAW_IGN | RATE_IGN)
-    time.sleep(1.0)  # ~3 s of sim time at 0.5 m/s forward
+    t0 = c.latest("LOCAL_POSITION_NED").time_boot_ms  # 3 s of sim time at 0.5 m/s
+    assert c.wait(lambda m: m.time_boot_ms - t0 >= 3000, 20.0, "LOCAL_POSITION_NED")
     end = c.local_position()
     assert end[1] - start[1] > 0.8 and abs(end[0] - start[0]) < 0.2, (start, end)
     echo_after(c, stream, at_hover, 3576, 3.0)
