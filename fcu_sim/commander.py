@@ -13,29 +13,20 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from fcu_sim import checks, failsafe
-from fcu_sim.control.auto_trajectory import auto_step
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.failsafe import Action
+from fcu_sim.flight_tasks import AttitudeSetpoint, FlightTasks
 from fcu_sim.geofence import Geofence
 from fcu_sim.land_detector import LandDetector
+from fcu_sim.manual_control import ManualTask, Sticks
 from fcu_sim.mission import MissionExecutor
-from fcu_sim.physics.rotation import euler_to_quat
+from fcu_sim.orbit import Orbit
 from learnfly.px4 import LandedState, NavState, ParamStore
-
-
-@dataclass
-class AttitudeSetpoint:
-    """Offboard attitude + normalised collective thrust; NaN body rates are "not set"."""
-
-    q_d: np.ndarray
-    thrust: float
-    body_rates: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
-    yawspeed_ff: float = math.nan
 
 
 @dataclass
@@ -50,7 +41,7 @@ class Estimate:
     attitude_valid: bool
 
 
-class Commander:
+class Commander(FlightTasks):
     """PX4-like commander. ``t`` is sim time in seconds, passed into every call."""
 
     def __init__(self, params: ParamStore, outer_hz: float = 100.0,
@@ -77,6 +68,10 @@ class Commander:
         self.geofence_breached = False
         self.mission: MissionExecutor | None = None  # the uploaded mission (AUTO.MISSION)
         self.cruise = math.nan  # DO_CHANGE_SPEED (command or mission item), m/s
+        self.rally_points: list[np.ndarray] = []  # uploaded rally points, NED (AUTO.RTL)
+        self.manual: Sticks | None = None  # the latest MANUAL_CONTROL (POSCTL, ALTCTL)
+        self.manual_task = ManualTask()
+        self.orbit_task: Orbit | None = None  # DO_ORBIT
 
     @property
     def landed_state(self) -> LandedState:
@@ -133,15 +128,13 @@ class Commander:
 
     def set_mode(self, mode: NavState, t: float) -> tuple[bool, str]:
         """Request a mode; returns (accepted, reason). Refusals are temporary (PX4)."""
-        no_mission = mode == NavState.AUTO_MISSION and not (self.mission and self.mission.steps)
-        if mode in (NavState.MANUAL, NavState.ALTCTL, NavState.ACRO,
-                    NavState.STABILIZED) or no_mission:
-            reason = "no mission" if no_mission else f"{mode.name} not available without RC"
+        reason = checks.mode_refusal(mode, self.mission, self.orbit_task, self.manual_ok(t))
+        if reason:
             self.say(f"Switching to {mode.name} is not possible: {reason}", 3)
             return False, reason
         est = self._est
-        needs_pos = mode in (NavState.POSCTL, NavState.AUTO_LOITER, NavState.AUTO_TAKEOFF,
-                             NavState.AUTO_RTL, NavState.AUTO_MISSION)
+        needs_pos = mode in (NavState.POSCTL, NavState.ALTCTL, NavState.AUTO_LOITER,
+                             NavState.AUTO_TAKEOFF, NavState.AUTO_RTL, NavState.AUTO_MISSION)
         if needs_pos and (est is None or not est.position_valid):
             self.say(f"Switching to {mode.name} denied: no local position", 3)
             return False, "no local position"
@@ -192,6 +185,26 @@ class Commander:
         self._auto_sp_pos = pos.copy()
         return True, "accepted"
 
+    def orbit(self, t: float, orbit: Orbit) -> tuple[bool, str]:
+        """DO_ORBIT: fly to the circle, then around it (:mod:`fcu_sim.orbit`)."""
+        if not self.armed or self.landed_state == LandedState.ON_GROUND:
+            return False, "not flying"
+        self.orbit_task = orbit
+        self.user_mode, self.failsafe = NavState.ORBIT, False
+        self._enter(NavState.ORBIT, t)
+        return True, "accepted"
+
+    def manual_input(self, t: float, sticks: Sticks) -> bool:
+        """MANUAL_CONTROL (ignored when ``COM_RC_IN_MODE`` is 0 RC only or 4 disabled)."""
+        if int(self.params["COM_RC_IN_MODE"]) in (0, 4):
+            return False
+        self.manual = sticks
+        return True
+
+    def manual_ok(self, t: float) -> bool:
+        """Manual control input newer than ``COM_RC_LOSS_T``."""
+        return self.manual is not None and t - self.manual.t <= self.params["COM_RC_LOSS_T"]
+
     def offboard_setpoint(self, t: float, sp: TrajectorySetpoint | AttitudeSetpoint) -> bool:
         """Store an offboard set-point (a keep-alive in any mode). Invalid ones are refused."""
         if not checks.setpoint_acceptable(sp):
@@ -208,15 +221,15 @@ class Commander:
         self._est = est
         self._last_thrust = thrust_sp
         if not self.armed:
-            if self.geofence is not None and est.position_valid:  # for the pre-arm check
-                self.geofence_breached = not self.geofence.contains(est.position)
+            if self.fence_active() and est.position_valid:  # for the pre-arm check
+                self.geofence_breached = not self.inside_fence(est.position)
             return None
         self._auto_disarm(t)
         if not self.armed:
             return None
         self._failsafes(t, est)
         sp = self._setpoint(t, est)
-        wants_takeoff = self._wants_takeoff(est, sp)
+        wants_takeoff = self._wants_takeoff(est, sp, t)
         if self.land_detector.update(t, est.position, est.velocity, est.velocity_valid,
                                      float(self.home[2]), self.nav_state, self._last_thrust,
                                      wants_takeoff):
@@ -231,122 +244,38 @@ class Commander:
 
     def prearm_failure(self, t: float) -> str:
         """Why arming would be refused now ("" if it would not)."""
+        if self.user_mode in (NavState.POSCTL, NavState.ALTCTL) and not self.manual_ok(t):
+            return "no manual control input"
         return checks.prearm_failure(t, self.user_mode, self._est, self.offboard_sp,
                                      self.offboard_sp_time, self.geofence_breached)
 
     def _offboard_refusal(self, t: float) -> str:
         return checks.offboard_refusal(t, self.offboard_sp, self.offboard_sp_time, self._est)
 
-    def _enter(self, mode: NavState, t: float) -> None:
-        self.nav_state = mode
-        est = self._est
-        pos = self._position().copy()
-        yaw = est.yaw if est is not None else 0.0
-        if mode in (NavState.AUTO_LOITER, NavState.POSCTL):
-            vel = est.velocity if est is not None else np.zeros(3)
-            brake = vel * np.linalg.norm(vel) / (2.0 * self.params["MPC_ACC_HOR"])
-            self._target = pos + brake if self.geofence is None else \
-                self.geofence.clip(pos + brake)  # never hold outside the fence
-            self._target_yaw = yaw
-            self._auto_sp_pos = pos.copy()
-        elif mode == NavState.AUTO_TAKEOFF:
-            if self._target is None or self._target[2] >= pos[2]:
-                self._target = pos.copy()
-                self._target[2] = self.home[2] - self.params["MIS_TAKEOFF_ALT"]
-            self._target_yaw = yaw
-            self._auto_sp_pos = pos.copy()
-        elif mode == NavState.AUTO_LAND:
-            self._target = pos
-            self._target_yaw = yaw
-        elif mode == NavState.AUTO_RTL:
-            self._target = np.array([self.home[0], self.home[1], min(pos[2], self.home[2] - 1.0)])
-            self._target_yaw = yaw
-            self._auto_sp_pos = pos.copy()
-        elif mode == NavState.DESCEND:
-            self._target_yaw = yaw
-        elif mode == NavState.AUTO_MISSION:
-            self.mission.start(pos, self.landed_state == LandedState.ON_GROUND,
-                               float(self.home[2]), self.params["MIS_TAKEOFF_ALT"])
-            self._target, self._target_yaw, self._auto_sp_pos = pos, yaw, pos.copy()
-        if mode == NavState.AUTO_LAND and self.landed_state == LandedState.IN_AIR:
-            self.landed_state = LandedState.LANDING
+    def fence_active(self) -> bool:
+        """A geofence, or PX4's distance limits (``GF_MAX_HOR_DIST``, ``GF_MAX_VER_DIST``)."""
+        return self.geofence is not None or self.params["GF_MAX_HOR_DIST"] > 0 or \
+            self.params["GF_MAX_VER_DIST"] > 0
 
-    def _setpoint(self, t: float, est: Estimate) -> TrajectorySetpoint | AttitudeSetpoint:
-        mode = self.nav_state
-        if mode == NavState.OFFBOARD and self.offboard_sp is not None:
-            return self.offboard_sp
-        if mode == NavState.AUTO_LAND:
-            sp = TrajectorySetpoint.empty()
-            sp.position[:2] = self._target[:2]
-            sp.velocity[2] = self.params["MPC_LAND_SPEED"]
-            sp.yaw = self._target_yaw
-            return sp
-        if mode == NavState.AUTO_MISSION:
-            return self._mission_sp(t, est)
-        if mode == NavState.DESCEND:
-            return AttitudeSetpoint(euler_to_quat(0.0, 0.0, self._target_yaw),
-                                    0.9 * self.params["MPC_THR_HOVER"])
-        if mode in (NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.POSCTL,
-                    NavState.AUTO_RTL):
-            sp = self._auto_track(t)
-            if mode == NavState.AUTO_TAKEOFF and abs(est.position[2] - self._target[2]) < 0.05:
-                self.nav_state = self.user_mode = NavState.AUTO_LOITER
-                self.say("Takeoff complete, holding", 6)
-            if mode == NavState.AUTO_RTL and np.linalg.norm(est.position[:2]
-                                                            - self._target[:2]) < 0.2:
-                self._enter(NavState.AUTO_LAND, t)
-            return sp
-        return TrajectorySetpoint.hold(self._target, self._target_yaw)
-
-    def _mission_sp(self, t: float, est: Estimate) -> TrajectorySetpoint:
-        """AUTO.MISSION: fly the executor's directive (:mod:`fcu_sim.mission`)."""
-        d = self.mission.target(t, est.position, self.params, float(self.home[2]))
-        self.cruise = d.cruise
-        if d.kind in ("land", "rtl", "hold"):
-            mode = {"land": NavState.AUTO_LAND, "rtl": NavState.AUTO_RTL,
-                    "hold": NavState.AUTO_LOITER}[d.kind]
-            if d.kind == "land":
-                self.mission.advance()  # MISSION_ITEM_REACHED when the descent starts
-            self.user_mode = mode
-            self._enter(mode, t)
-            if d.kind == "hold":
-                self.say("Mission finished, holding", 6)
-            return self._setpoint(t, est)
-        self._target = d.target
-        self._target_yaw = d.yaw if math.isfinite(d.yaw) else self._target_yaw
-        return self._auto_track(t)
-
-    def _auto_track(self, t: float) -> TrajectorySetpoint:
-        """The auto modes' moving set-point (:func:`fcu_sim.control.auto_trajectory.auto_step`)."""
-        if self._auto_sp_pos is None:
-            self._auto_sp_pos = self._target.copy()
-        sp = auto_step(self._auto_sp_pos, self._target, self._target_yaw, self.params,
-                       1.0 / self.outer_hz, self.cruise)
-        self._auto_sp_pos = sp.position.copy()
-        return sp
-
-    def _wants_takeoff(self, est: Estimate, sp) -> bool:
-        if self.nav_state == NavState.AUTO_TAKEOFF:
-            return True
-        if isinstance(sp, AttitudeSetpoint):
-            return sp.thrust > 0.5 * self.params["MPC_THR_HOVER"] and \
-                self.nav_state == NavState.OFFBOARD
-        if self.nav_state == NavState.OFFBOARD and isinstance(sp, TrajectorySetpoint):
-            above = np.isfinite(sp.position[2]) and sp.position[2] < est.position[2] - 0.2
-            up_v = np.isfinite(sp.velocity[2]) and sp.velocity[2] < -0.1
-            up_a = np.isfinite(sp.acceleration[2]) and sp.acceleration[2] < -0.1
-            return bool(above or up_v or up_a)
-        if self.nav_state in (NavState.AUTO_LOITER, NavState.POSCTL, NavState.AUTO_MISSION) \
-                and self._target is not None:
-            return bool(self._target[2] < est.position[2] - 0.2)
-        return False
+    def inside_fence(self, position) -> bool:
+        """Inside the geofence (if any), within ``GF_MAX_HOR_DIST`` of home horizontally and
+        ``GF_MAX_VER_DIST`` above it (0: no limit), as PX4's ``Geofence::checkAll``."""
+        p = np.asarray(position, dtype=float)
+        if not np.all(np.isfinite(p)):
+            return False
+        if self.geofence is not None and not self.geofence.contains(p):
+            return False
+        hor, ver = self.params["GF_MAX_HOR_DIST"], self.params["GF_MAX_VER_DIST"]
+        if hor > 0 and float(np.linalg.norm(p[:2] - self.home[:2])) > hor:
+            return False
+        return not (ver > 0 and float(self.home[2] - p[2]) > ver)
 
     def _fence_ok(self, est: Estimate) -> bool:
         """Inside the fence, and (``GF_PREDICT``) so is where braking would stop."""
-        if not self.geofence.contains(est.position):
+        if not self.inside_fence(est.position):
             return False
-        return not int(self.params["GF_PREDICT"]) or self.geofence.contains(
-            self.geofence.predicted(est.position, est.velocity, self.params["MPC_ACC_HOR"]))
+        return not int(self.params["GF_PREDICT"]) or self.inside_fence(
+            Geofence.predicted(est.position, est.velocity, self.params["MPC_ACC_HOR"]))
 
     def _auto_disarm(self, t: float) -> None:
         p = self.params
@@ -371,8 +300,10 @@ class Commander:
             offboard_position_setpoints=isinstance(self.offboard_sp, TrajectorySetpoint),
             offboard_sp_time=self.offboard_sp_time, active=self.failsafe,
             hold_until=self._failsafe_hold_until,
-            geofence_contains=None if self.geofence is None else self._fence_ok(est),
-            geofence_breached=self.geofence_breached), self.params)
+            geofence_contains=self._fence_ok(est) if self.fence_active() else None,
+            geofence_breached=self.geofence_breached,
+            manual_lost=self.nav_state in (NavState.POSCTL, NavState.ALTCTL)
+            and not self.manual_ok(t)), self.params)
         for severity, text in d.messages:
             self.say(text, severity)
         if d.geofence_breached is not None:
@@ -396,4 +327,4 @@ class Commander:
 
 
 _AUTO_TRANSIENT = (NavState.AUTO_LAND, NavState.AUTO_TAKEOFF, NavState.AUTO_RTL,
-                   NavState.DESCEND, NavState.AUTO_MISSION)
+                   NavState.DESCEND, NavState.AUTO_MISSION, NavState.ORBIT)

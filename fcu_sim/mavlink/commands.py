@@ -12,6 +12,7 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
+from fcu_sim.mavlink import commands_more, modes
 from fcu_sim.mavlink.streams import UNCONFIGURABLE
 from learnfly.px4 import NavState
 
@@ -112,9 +113,8 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         return ACCEPTED, []
     if command == mav.MAV_CMD_DO_REPOSITION:
         target = ep.target_from_geodetic(p[4], p[5], p[6])
-        fence = cmd.geofence
         full = np.where(np.isfinite(target), target, ep.sim.estimate.position)
-        if fence is not None and not fence.contains(full):  # PX4 navigator: not flown
+        if cmd.fence_active() and not cmd.inside_fence(full):  # PX4 navigator: not flown
             cmd.say("Reposition is outside geofence", 2)
             return DENIED, []
         yaw = math.radians(p[3]) if math.isfinite(p[3]) else math.nan
@@ -127,7 +127,7 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         if math.isfinite(msg_id) and int(msg_id) in UNCONFIGURABLE:
             return FAILED, []  # PX4: the heartbeat interval cannot be changed nor turned off
         if not (math.isfinite(msg_id) and math.isfinite(interval)) or \
-                not ep.telemetry.known(int(msg_id)) or msg_id in (148, 300):
+                not ep.telemetry.known(int(msg_id)) or msg_id in (148, 300, 397):
             return UNSUPPORTED, []
         sched = ep.schedules[link]
         return (ACCEPTED if sched.set_interval(int(msg_id), interval, t) else DENIED), []
@@ -138,6 +138,9 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         msg = mav.MAVLink_message_interval_message(int(p[0]), sched.interval_us(int(p[0])))
         return ACCEPTED, [(link, msg)]
     if command == mav.MAV_CMD_REQUEST_MESSAGE:
+        if math.isfinite(p[0]) and int(p[0]) == modes.AVAILABLE_MODES_ID:
+            out = modes.available_modes(int(p[1]) if math.isfinite(p[1]) else 0)
+            return (ACCEPTED if out else DENIED), [(link, m) for m in out]
         if not math.isfinite(p[0]) or not ep.telemetry.known(int(p[0])):
             return UNSUPPORTED, []
         return ACCEPTED, ep.send_message_now(int(p[0]), link, t, wall)
@@ -145,4 +148,5 @@ def run_command(ep, command: int, p: list[float], link: str, t: float, wall: flo
         return ACCEPTED, ep.send_message_now(148, link, t, wall)
     if command == mav.MAV_CMD_REQUEST_PROTOCOL_VERSION:
         return ACCEPTED, ep.send_message_now(300, link, t, wall)
-    return UNSUPPORTED, []
+    more = commands_more.run(ep, command, p, link, t, wall)
+    return (UNSUPPORTED, []) if more is None else more

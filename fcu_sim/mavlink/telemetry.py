@@ -16,6 +16,7 @@ from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.estimator import EV_HPOS, EV_VPOS
 from fcu_sim.mavlink.extra_messages import ProtocolVersionMessage
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
+from fcu_sim.mavlink.telemetry_more import MoreTelemetry
 from fcu_sim.physics.rotation import quat_to_euler
 
 PX4_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # v1.14.0 release (as PX4 encodes it)
@@ -28,7 +29,8 @@ CAPABILITIES = (
     | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
     | mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     | mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | mav.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
-)  # honest: each is implemented (fence and rally as transfers; the arena box is the fence)
+    | mav.MAV_PROTOCOL_CAPABILITY_FTP | mav.MAV_PROTOCOL_CAPABILITY_FLIGHT_TERMINATION
+)  # honest: each is implemented (FTP read-only, fence and rally enforced)
 _AUTO_FLAGS = (mav.MAV_MODE_FLAG_AUTO_ENABLED | mav.MAV_MODE_FLAG_GUIDED_ENABLED
                | mav.MAV_MODE_FLAG_STABILIZE_ENABLED)
 _MANUAL_FLAGS = mav.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | mav.MAV_MODE_FLAG_STABILIZE_ENABLED
@@ -60,6 +62,7 @@ class TelemetryBuilder:
             74: self.vfr_hud, 83: self.attitude_target, 85: self.position_target_local_ned,
             148: self.autopilot_version, 49: self.gps_global_origin,
             300: self.protocol_version,
+            **MoreTelemetry(self).builders(),
         }
 
     def register(self, msg_id: int, fn) -> None:
@@ -119,7 +122,7 @@ class TelemetryBuilder:
         pos_bit = S.MAV_SYS_STATUS_SENSOR_VISION_POSITION if ev else S.MAV_SYS_STATUS_SENSOR_GPS
         present = _SENSORS_BASE | pos_bit | _CONTROLS | S.MAV_SYS_STATUS_PREARM_CHECK
         health = _SENSORS_BASE | _CONTROLS
-        if sim.commander.geofence is not None:
+        if sim.commander.fence_active():
             present |= S.MAV_SYS_STATUS_GEOFENCE
             if not sim.commander.geofence_breached:
                 health |= S.MAV_SYS_STATUS_GEOFENCE

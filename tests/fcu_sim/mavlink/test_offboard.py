@@ -113,7 +113,8 @@ def test_type_mask_grid_body_ned_attitude_and_refusals(fcu_sim):
     echo_after(c, stream, lambda: c.position_target(P_IGN | A_IGN | YAW_IGN | RATE_IGN,
                                                     (0, 0, 0), (0.5, 0.0, 0.0), frame=8),
                P_IGN | A_IGN | YAW_IGN | RATE_IGN)
-    time.sleep(1.0)  # ~3 s of sim time at 0.5 m/s forward
+    t0 = c.latest("LOCAL_POSITION_NED").time_boot_ms  # 3 s of sim time at 0.5 m/s
+    assert c.wait(lambda m: m.time_boot_ms - t0 >= 3000, 20.0, "LOCAL_POSITION_NED")
     end = c.local_position()
     assert end[1] - start[1] > 0.8 and abs(end[0] - start[0]) < 0.2, (start, end)
     echo_after(c, stream, at_hover, 3576, 3.0)
@@ -169,9 +170,13 @@ def test_mode_change_acks(fcu_sim):
     assert c.command(22, NAN, NAN, NAN, NAN, NAN, NAN, NAN).result == 1  # disarmed takeoff
     take_off(c, 1.5)
     assert c.command(400, 0).result == 1  # disarm in the air: TEMPORARILY_REJECTED
-    assert c.set_mode(3).result == 0  # POSCTL
+    assert c.set_mode(3).result == 1  # POSCTL without manual input: TEMPORARILY_REJECTED
+    sticks = Streamer(lambda: c.mav.manual_control_send(c.sysid, 0, 0, 500, 0, 0))
+    time.sleep(0.2)  # centred sticks
+    assert c.set_mode(3).result == 0  # POSCTL with them
     assert c.wait(lambda m: m.custom_mode == 3 << 16, 5.0)
     assert c.set_mode(4, 3).result == 0  # Hold
+    sticks.stop()
     home = c.recv("HOME_POSITION", 5.0)
     ack = c.command(192, -1, 1, 0, NAN, home.latitude * 1e-7 + 1e-5, home.longitude * 1e-7,
                     NAN)
