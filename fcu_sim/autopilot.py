@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from fcu_sim import kernels
 from fcu_sim.commander import AttitudeSetpoint, Commander, Estimate
 from fcu_sim.control.allocation import QuadXAllocator
 from fcu_sim.control.attitude import AttitudeControl, thrust_to_attitude
@@ -50,6 +51,8 @@ class Autopilot:
         self._body_rate_sp: np.ndarray | None = None
         self._yawspeed_ff = math.nan
         self._idle = True
+        self._cmd = np.zeros(kernels.N_CMD)
+        self._no_rates = np.zeros(3)
 
     @property
     def controlling(self) -> bool:
@@ -119,27 +122,39 @@ class Autopilot:
         self.q_sp = self.estimator.q.copy()
 
     # ---- rate loop ------------------------------------------------------------------
+    def kernel_args(self) -> tuple:
+        """The state and parameters of the rate loop as the compiled step takes them
+        (:mod:`fcu_sim.kernels`): the objects' own arrays, updated in place; the
+        parameters are checked (and reloaded) here, so they are live between calls."""
+        rc, att, est = self.rate_control, self.attitude_control, self.estimator
+        rc.check_params()
+        att.check_params()
+        cmd = self._cmd
+        cmd[kernels.CMD_ACTIVE] = self.commander.armed and not self._idle
+        cmd[kernels.CMD_LANDED] = self.commander.landed_state == 1
+        body_rates = self._body_rate_sp is not None
+        cmd[kernels.CMD_BODY_RATE] = body_rates
+        cmd[kernels.CMD_YAWSPEED_FF] = self._yawspeed_ff
+        cmd[kernels.CMD_THRUST] = self.collective_thrust
+        cmd[kernels.CMD_THR_MDL_FAC] = self.params["THR_MDL_FAC"]
+        cmd[kernels.CMD_YAW_W] = att.yaw_w
+        cmd[kernels.CMD_K_TILT] = est.K_TILT
+        cmd[kernels.CMD_K_BIAS] = est.K_BIAS
+        return ((est.q, est.gyro_bias, est.rates, est.acc_ned, est._acc),
+                (rc.gyro_lpf.coef, rc.gyro_lpf.state, rc.dgyro_lpf.coef, rc.dgyro_lpf.state,
+                 rc.prev_rate, rc.gains, rc.integral),
+                (att.gain, att.rate_limit, np.asarray(self.q_sp, dtype=float),
+                 self._body_rate_sp if body_rates else self._no_rates),
+                (self.allocator.mix, self.allocator.saturation_positive,
+                 self.allocator.saturation_negative),
+                cmd, (self.motors, self.rate_sp))
+
     def inner_update(self, t: float, gyro: np.ndarray, accel: np.ndarray) -> np.ndarray:
-        dt = 1.0 / self.inner_hz
-        self.estimator.predict_attitude(gyro, accel, dt)
-        rate = self.rate_control.filter_gyro(gyro - self.estimator.gyro_bias)
-        if not self.commander.armed or self._idle:
-            self.motors = np.zeros(4)
-            self.rate_control.reset()
-            return self.motors
-        if self._body_rate_sp is not None:
-            rate_sp = self._body_rate_sp
-        else:
-            rate_sp = self.attitude_control.update(self.estimator.q, self.q_sp, self._yawspeed_ff)
-        self.rate_sp = rate_sp
-        landed = self.commander.landed_state == 1
-        rc = self.rate_control
-        rc.saturation_positive = self.allocator.saturation_positive
-        rc.saturation_negative = self.allocator.saturation_negative
-        torque = rc.update(rate, rate_sp, dt, landed)
-        self.motors = self.allocator.motor_outputs(self.allocator.allocate(
-            torque, self.collective_thrust))
-        return self.motors
+        """One rate-loop tick with an IMU sample (:func:`fcu_sim.kernels.inner_step`);
+        returns the motor commands (0..1)."""
+        kernels.inner_step(np.asarray(gyro, dtype=float), np.asarray(accel, dtype=float),
+                           1.0 / self.inner_hz, *self.kernel_args())
+        return self.motors.copy()
 
     # ---- sensors --------------------------------------------------------------------
     def on_position_fix(self, sample: PositionSample, source: str) -> bool:

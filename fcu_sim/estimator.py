@@ -73,18 +73,16 @@ class Estimator:
         self.P[:] = np.diag([1.0, 0.25, 0.01])
         self._dt = -1.0
         self.acc_ned = np.zeros(3)  # kinematic acceleration estimate (NED)
-        self._acc_sum = np.zeros(3)
-        self._acc_n = 0
+        self._acc = np.zeros(4)  # rotated specific force summed since the last predict; count
         self.status = EstimatorStatus(attitude_valid=True)
         self._t = 0.0
 
     # ---- attitude -------------------------------------------------------------------
     def predict_attitude(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
-        """Integrate the gyro and correct the tilt with the specific force."""
-        self.q, self.gyro_bias, self.rates, f_ned = complementary_step(
-            self.q, self.gyro_bias, gyro, accel, self.acc_ned, dt, self.K_TILT, self.K_BIAS)
-        self._acc_sum += f_ned
-        self._acc_n += 1
+        """Integrate the gyro and correct the tilt with the specific force (in place)."""
+        attitude_predict(self.q, self.gyro_bias, self.rates, self.acc_ned, self._acc,
+                         np.asarray(gyro, dtype=float), np.asarray(accel, dtype=float), dt,
+                         self.K_TILT, self.K_BIAS)
 
     def fuse_yaw(self, yaw_meas: float, dt_since: float = 0.02) -> None:
         """Pull the heading towards a yaw measurement (complementary, ~1 s time constant)."""
@@ -99,11 +97,10 @@ class Estimator:
     def predict_position(self, t: float, dt: float) -> None:
         """Propagate p, v, accelerometer bias with the mean rotated specific force."""
         self._t = t
-        if self._acc_n == 0:
+        if self._acc[3] == 0:
             return
-        f_ned = self._acc_sum / self._acc_n
-        self._acc_sum = np.zeros(3)
-        self._acc_n = 0
+        f_ned = self._acc[:3] / self._acc[3]
+        self._acc[:] = 0.0
         if dt != self._dt:
             self._set_dt(dt)
         a = f_ned + np.array([0.0, 0.0, G])
@@ -178,3 +175,17 @@ def complementary_step(q, gyro_bias, gyro, accel, acc_ned, dt, k_tilt, k_bias):
         omega = omega + k_tilt * err
         bias = gyro_bias - k_bias * err * dt
     return integrate_quat(q, omega, dt), bias, omega, R @ accel
+
+
+@njit(cache=True)
+def attitude_predict(q, gyro_bias, rates, acc_ned, acc, gyro, accel, dt, k_tilt, k_bias):
+    """:func:`complementary_step` in place on the estimator's arrays; accumulates the rotated
+    specific force in ``acc`` (sum, count) for the next position prediction."""
+    qn, bn, om, f_ned = complementary_step(q, gyro_bias, gyro, accel, acc_ned, dt, k_tilt,
+                                           k_bias)
+    q[:] = qn
+    gyro_bias[:] = bn
+    rates[:] = om
+    for i in range(3):
+        acc[i] += f_ned[i]
+    acc[3] += 1.0

@@ -12,7 +12,9 @@ stepped at their own rates on sim time, with a small scripting API.
 Time is an integer count of physics ticks (1 kHz by default), so runs are exactly
 repeatable; every noise source draws from a generator seeded from ``seed``. Tasks (the
 FCC and GCS cores, scripted set-point streams) run at a period that is a multiple of the
-tick; physics between two events is integrated in one jitted batch.
+tick. Between two Python-visible events (a position-loop, vision or GPS tick, a task, a
+set-point delivery) the IMU, the rate-loop cascade and the physics run in one compiled
+stretch (:mod:`fcu_sim.kernels`) on the objects' own state arrays.
 """
 
 from __future__ import annotations
@@ -24,11 +26,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from fcu_sim import kernels
 from fcu_sim.autopilot import Autopilot
 from fcu_sim.commander import AttitudeSetpoint
 from fcu_sim.control.position import TrajectorySetpoint
-from fcu_sim.physics.quadrotor import Quadrotor, rk4_steps
-from fcu_sim.physics.rotation import quat_to_dcm, quat_to_euler
+from fcu_sim.physics.quadrotor import Quadrotor
+from fcu_sim.physics.rotation import quat_to_euler
 from fcu_sim.physics.sensors import Imu, ImuParams, PositionSensor
 from fcu_sim.vehicle import Vehicle, load_vehicle
 from learnfly.px4 import LandedState, NavState
@@ -135,34 +138,44 @@ class Simulation:
         return predicate(self)
 
     def _next_event(self, end: int) -> int:
+        """The next tick after this one at which Python runs (:meth:`_events`): a position
+        loop, vision or GPS tick, a user task, a set-point delivery, or ``end``."""
         tick = self.tick
         candidates = [end]
-        for period in (self._inner_period, self._outer_period, self._vis_period,
-                       self._gps_period):
-            candidates.append((tick // period + 1) * period if tick % period else tick)
-        candidates.extend(task.next_tick for task in self._tasks)
-        if self._link:
+        periods = [self._outer_period, self._vis_period, self._gps_period]
+        late = any(task.next_tick <= tick for task in self._tasks) or \
+            (self._link and self._link[0][0] <= tick)
+        if late:  # a task or set-point that came due during this tick's events runs at
+            periods.append(self._inner_period)  # the next rate-loop tick, as it always has
+        for period in periods:
+            candidates.append((tick // period + 1) * period)
+        candidates.extend(task.next_tick for task in self._tasks if task.next_tick > tick)
+        if self._link and self._link[0][0] > tick:
             candidates.append(self._link[0][0])
-        nxt = min(c for c in candidates if c >= tick)
-        return nxt
+        return min(candidates)
 
     def _step_until(self, end: int) -> None:
-        nxt = self._next_event(end)
-        if nxt > self.tick:
-            n = nxt - self.tick
-            b = self.body
-            b.x, b.on_ground = rk4_steps(b.x, self._omega_ref, b.params.kernel_params, b.f_ext,
-                                         b.tau_ext, b.wind, self.dt, n)
-            self.tick = nxt
-            if self.tick >= end:
-                # events exactly at ``end`` run at the start of the next call
-                return
+        """Run this tick's Python events, then the compiled step up to the next one."""
         self._events()
-        # always advance at least one tick
-        b = self.body
-        b.x, b.on_ground = rk4_steps(b.x, self._omega_ref, b.params.kernel_params, b.f_ext,
-                                     b.tau_ext, b.wind, self.dt, 1)
-        self.tick += 1
+        self._advance(self._next_event(end))
+
+    def _advance(self, end: int) -> None:
+        """IMU, rate loop and physics from :attr:`tick` to ``end`` in compiled code
+        (:func:`fcu_sim.kernels.advance`); the state stays in the objects' arrays."""
+        b, ap = self.body, self.autopilot
+        body = (b.x, self._omega_ref, b.params.kernel_params, b.f_ext, b.tau_ext, b.wind)
+        imu = self.imu
+        imu_args = (imu.noise, imu.index, imu.gains, imu.gyro_bias, imu.accel_bias)
+        args = ap.kernel_args()
+        g, omega_max = self.vehicle.body.gravity, self.vehicle.body.omega_max
+        while self.tick < end:
+            tick, on_ground = kernels.advance(self.tick, end, self._inner_period, self.dt, body,
+                                              self._v_prev_imu, g, omega_max, imu_args, *args)
+            if on_ground >= 0:
+                b.on_ground = bool(on_ground)
+            self.tick = tick
+            if tick < end:
+                imu.refill()
 
     def _events(self) -> None:
         tick, t = self.tick, self.t
@@ -171,34 +184,23 @@ class Simulation:
             sp = self._link.popleft()[1]
             if not ap.commander.offboard_setpoint(t, sp):
                 self.rejected_setpoints += 1
-        yaw = quat_to_euler(self.body.quaternion)[2]
-        if tick % self._vis_period == 0 and self.vision_enabled:
-            for s in self.vision.poll(t, self.body.position.copy(), yaw):
-                ap.on_position_fix(s, "vision")
-        if tick % self._gps_period == 0:
-            for s in self.gps.poll(t, self.body.position.copy(), yaw):
-                ap.on_position_fix(s, "gps")
-                ap.on_heading(s.yaw)
+        vis = tick % self._vis_period == 0 and self.vision_enabled
+        gps = tick % self._gps_period == 0
+        if vis or gps:
+            yaw = quat_to_euler(self.body.quaternion)[2]
+            if vis:
+                for s in self.vision.poll(t, self.body.position.copy(), yaw):
+                    ap.on_position_fix(s, "vision")
+            if gps:
+                for s in self.gps.poll(t, self.body.position.copy(), yaw):
+                    ap.on_position_fix(s, "gps")
+                    ap.on_heading(s.yaw)
         for task in list(self._tasks):
             if task.next_tick <= tick:
                 task.next_tick += task.period
                 task.fn(self, t)
         if tick % self._outer_period == 0:
             ap.outer_update(t)
-        if tick % self._inner_period == 0:
-            gyro, accel = self.imu.sample(self.body.rates.copy(), self._delta_velocity_force())
-            motors = ap.inner_update(t, gyro, accel)
-            self._omega_ref = motors * self.vehicle.body.omega_max
-
-    def _delta_velocity_force(self) -> np.ndarray:
-        """Specific force as an IMU integrates it: Δv/Δt − g over the sample interval, in
-        FRD (so a touchdown's deceleration is felt, as with PX4's delta-velocity samples)."""
-        v = self.body.velocity.copy()
-        dt = self._inner_period * self.dt
-        a_ned = (v - self._v_prev_imu) / dt
-        self._v_prev_imu = v
-        a_ned[2] -= self.vehicle.body.gravity
-        return quat_to_dcm(self.body.quaternion).T @ a_ned
 
     # ---- scripting API --------------------------------------------------------------
     @property

@@ -51,11 +51,16 @@ class QuadXAllocator:
     def motor_outputs(self, thrusts: np.ndarray) -> np.ndarray:
         """Motor commands from normalised thrusts through the inverse of ``THR_MDL_FAC``'s
         curve ``f u² + (1 − f) u = T``."""
-        f = self.params["THR_MDL_FAC"]
-        if f < 1e-6:
-            return thrusts
-        b = 1.0 - f
-        return (-b + np.sqrt(b * b + 4.0 * f * thrusts)) / (2.0 * f)
+        return thrust_curve_inverse(np.asarray(thrusts, dtype=float), self.params["THR_MDL_FAC"])
+
+
+@njit(cache=True)
+def thrust_curve_inverse(thrusts, f):
+    """Motor commands ``u`` with ``f u² + (1 − f) u = T`` (linear for ``f`` ~ 0)."""
+    if f < 1e-6:
+        return thrusts.copy()
+    b = 1.0 - f
+    return (-b + np.sqrt(b * b + 4.0 * f * thrusts)) / (2.0 * f)
 
 
 @njit(cache=True)

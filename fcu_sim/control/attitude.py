@@ -85,9 +85,13 @@ class AttitudeControl:
         )
         self._version = p.version
 
-    def update(self, q: np.ndarray, q_d: np.ndarray, yawspeed_ff: float = math.nan) -> np.ndarray:
+    def check_params(self) -> None:
+        """Reload the gains if a parameter changed."""
         if self._version != self.params.version:
             self._reload()
+
+    def update(self, q: np.ndarray, q_d: np.ndarray, yawspeed_ff: float = math.nan) -> np.ndarray:
+        self.check_params()
         return attitude_rate_setpoint(q, q_d, yawspeed_ff, self.gain, self.yaw_w, self.rate_limit)
 
 

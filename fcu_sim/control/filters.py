@@ -5,12 +5,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 
 class LowPass2p:
     """Second-order Butterworth low-pass on a vector signal (PX4 ``LowPassFilter2p``).
 
-    ``cutoff_hz <= 0`` disables the filter (output = input), as in PX4.
+    ``cutoff_hz <= 0`` disables the filter (output = input), as in PX4. The coefficients
+    (``coef = [enabled, b0, b1, b2, a1, a2]``) and the state (``state = [d1, d2,
+    initialised]``) are flat arrays so that the compiled vehicle step (:mod:`fcu_sim.kernels`)
+    runs the same filter (:func:`lp2p_apply`) in place.
     """
 
     def __init__(self, sample_hz: float, cutoff_hz: float, size: int = 3):
@@ -19,39 +23,67 @@ class LowPass2p:
 
     def set_cutoff(self, sample_hz: float, cutoff_hz: float) -> None:
         self.enabled = 0.0 < cutoff_hz < 0.5 * sample_hz
-        self.d1 = np.zeros(self.size)
-        self.d2 = np.zeros(self.size)
-        self._initialised = False
+        self.coef = np.zeros(6)
+        self.state = np.zeros(2 * self.size + 1)
         if not self.enabled:
             return
         fr = sample_hz / cutoff_hz
         ohm = math.tan(math.pi / fr)
         c = 1.0 + 2.0 * math.cos(math.pi / 4.0) * ohm + ohm * ohm
-        self.b0 = ohm * ohm / c
-        self.b1 = 2.0 * self.b0
-        self.b2 = self.b0
-        self.a1 = 2.0 * (ohm * ohm - 1.0) / c
-        self.a2 = (1.0 - 2.0 * math.cos(math.pi / 4.0) * ohm + ohm * ohm) / c
+        b0 = ohm * ohm / c
+        a1 = 2.0 * (ohm * ohm - 1.0) / c
+        a2 = (1.0 - 2.0 * math.cos(math.pi / 4.0) * ohm + ohm * ohm) / c
+        self.coef[:] = (1.0, b0, 2.0 * b0, b0, a1, a2)
+
+    @property
+    def d1(self) -> np.ndarray:
+        return self.state[: self.size]
+
+    @property
+    def d2(self) -> np.ndarray:
+        return self.state[self.size : 2 * self.size]
 
     def reset(self, value: np.ndarray) -> np.ndarray:
         """Start from steady state at ``value``."""
-        if self.enabled:
-            dval = value / (self.b0 + self.b1 + self.b2)
-            self.d1 = dval.copy()
-            self.d2 = dval.copy()
-        self._initialised = True
+        lp2p_reset(self.coef, self.state, np.asarray(value, dtype=float))
         return value
 
     def apply(self, sample: np.ndarray) -> np.ndarray:
-        if not self.enabled:
-            return sample
-        if not self._initialised:
-            return self.reset(sample)
-        d0 = sample - self.d1 * self.a1 - self.d2 * self.a2
-        out = d0 * self.b0 + self.d1 * self.b1 + self.d2 * self.b2
-        self.d2 = self.d1
-        self.d1 = d0
+        out = np.empty(self.size)
+        lp2p_apply(self.coef, self.state, np.asarray(sample, dtype=float), out)
         return out
+
+
+@njit(cache=True)
+def lp2p_reset(coef, state, value):
+    n = value.shape[0]
+    if coef[0] != 0.0:
+        s = coef[1] + coef[2] + coef[3]
+        for i in range(n):
+            state[i] = value[i] / s
+            state[n + i] = value[i] / s
+    state[2 * n] = 1.0
+
+
+@njit(cache=True)
+def lp2p_apply(coef, state, sample, out):
+    """One filter step into ``out``: ``d0 = x − a1 d1 − a2 d2``, ``y = b0 d0 + b1 d1 + b2 d2``
+    (the first sample starts the filter at steady state and passes through)."""
+    n = sample.shape[0]
+    if coef[0] == 0.0 or state[2 * n] == 0.0:
+        if coef[0] != 0.0:
+            lp2p_reset(coef, state, sample)
+        for i in range(n):
+            out[i] = sample[i]
+        return
+    b0, b1, b2, a1, a2 = coef[1], coef[2], coef[3], coef[4], coef[5]
+    for i in range(n):
+        d1 = state[i]
+        d2 = state[n + i]
+        d0 = sample[i] - d1 * a1 - d2 * a2
+        out[i] = d0 * b0 + d1 * b1 + d2 * b2
+        state[n + i] = d1
+        state[i] = d0
 
 
 class LowPass1p:

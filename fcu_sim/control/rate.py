@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from fcu_sim.control.filters import LowPass2p
+from fcu_sim.control.filters import LowPass2p, lp2p_apply
 from learnfly.px4 import ParamStore
 
 _AXES = (("ROLLRATE", "RR"), ("PITCHRATE", "PR"), ("YAWRATE", "YR"))
@@ -32,7 +32,7 @@ class RateControl:
         self.sample_hz = sample_hz
         self._version = -1
         self.integral = np.zeros(3)
-        self._prev_rate: np.ndarray | None = None
+        self.prev_rate = np.zeros(4)  # the last filtered rate and a "set" flag (D-term input)
         self.saturation_positive = np.zeros(3, dtype=bool)
         self.saturation_negative = np.zeros(3, dtype=bool)
         self._reload()
@@ -45,6 +45,8 @@ class RateControl:
         self.gain_d = self.k * np.array([p[f"MC_{a}_D"] for a, _ in _AXES])
         self.gain_ff = self.k * np.array([p[f"MC_{a}_FF"] for a, _ in _AXES])
         self.int_lim = np.array([p[f"MC_{s}_INT_LIM"] for _, s in _AXES])
+        self.gains = np.stack([self.gain_p, self.gain_i, self.gain_d, self.gain_ff,
+                               self.int_lim])
         self.gyro_lpf = LowPass2p(self.sample_hz, p["IMU_GYRO_CUTOFF"])
         self.dgyro_lpf = LowPass2p(self.sample_hz, p["IMU_DGYRO_CUTOFF"])
         self._version = self.params.version
@@ -52,21 +54,40 @@ class RateControl:
     def reset(self) -> None:
         self.integral[:] = 0.0
 
-    def filter_gyro(self, gyro: np.ndarray) -> np.ndarray:
-        """Low-passed body rates (the 'vehicle_angular_velocity' of PX4)."""
+    def check_params(self) -> None:
+        """Reload gains and filters if a parameter changed (filters restart)."""
         if self._version != self.params.version:
             self._reload()
+
+    def filter_gyro(self, gyro: np.ndarray) -> np.ndarray:
+        """Low-passed body rates (the 'vehicle_angular_velocity' of PX4)."""
+        self.check_params()
         return self.gyro_lpf.apply(gyro)
 
     def update(self, rate: np.ndarray, rate_sp: np.ndarray, dt: float, landed: bool) -> np.ndarray:
         """``rate`` is the filtered gyro (see :meth:`filter_gyro`), FRD rad/s."""
-        if self._prev_rate is None:
-            self._prev_rate = rate.copy()
-        angular_accel = self.dgyro_lpf.apply((rate - self._prev_rate) / dt)
-        self._prev_rate = rate.copy()
-        return rate_pid(rate, rate_sp, angular_accel, dt, landed, self.gain_p, self.gain_i,
-                        self.gain_d, self.gain_ff, self.int_lim, self.integral,
-                        self.saturation_positive, self.saturation_negative)
+        torque = np.empty(3)
+        rate_update(np.asarray(rate, dtype=float), np.asarray(rate_sp, dtype=float), dt, landed,
+                    self.dgyro_lpf.coef, self.dgyro_lpf.state, self.prev_rate, self.gains,
+                    self.integral, self.saturation_positive, self.saturation_negative, torque)
+        return torque
+
+
+@njit(cache=True)
+def rate_update(rate, rate_sp, dt, landed, df_coef, df_state, prev_rate, gains, integral,
+                sat_pos, sat_neg, torque):
+    """D-term input (filtered rate derivative), then :func:`rate_pid` into ``torque``."""
+    if prev_rate[3] == 0.0:
+        prev_rate[:3] = rate
+        prev_rate[3] = 1.0
+    d = np.empty(3)
+    for i in range(3):
+        d[i] = (rate[i] - prev_rate[i]) / dt
+        prev_rate[i] = rate[i]
+    angular_accel = np.empty(3)
+    lp2p_apply(df_coef, df_state, d, angular_accel)
+    torque[:] = rate_pid(rate, rate_sp, angular_accel, dt, landed, gains[0], gains[1], gains[2],
+                         gains[3], gains[4], integral, sat_pos, sat_neg)
 
 
 @njit(cache=True)

@@ -10,6 +10,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -31,29 +32,22 @@ class ImuParams:
         return ImuParams(*(factor * v for v in self.__dict__.values()))
 
 
-class _NoiseBlock:
-    """Standard normal 3-vectors drawn in blocks of ``n``."""
-
-    def __init__(self, rng: np.random.Generator, n: int = 2048):
-        self.rng = rng
-        self.n = n
-        self.buf = rng.standard_normal((n, 3))
-        self.i = 0
-
-    def next(self) -> np.ndarray:
-        if self.i >= self.n:
-            self.buf = self.rng.standard_normal((self.n, 3))
-            self.i = 0
-        v = self.buf[self.i]
-        self.i += 1
-        return v
+NOISE_BLOCK = 2048  # IMU noise 3-vectors drawn per block (one block per noise source)
 
 
 class Imu:
-    """``sample(omega_frd, specific_force_frd) -> (gyro, accel)`` at a fixed rate."""
+    """``sample(omega_frd, specific_force_frd) -> (gyro, accel)`` at a fixed rate.
+
+    Four standard-normal streams (gyro white, accel white, gyro bias walk, accel bias walk)
+    are drawn in blocks of :data:`NOISE_BLOCK` 3-vectors into :attr:`noise` (4, n, 3); the
+    compiled step (:func:`imu_sample`, also run by :mod:`fcu_sim.kernels`) consumes them at
+    :attr:`index`, and :meth:`refill` draws the next blocks when they run out, in the order
+    the bias walks are used first (gyro walk, accel walk, gyro white, accel white).
+    """
 
     def __init__(self, params: ImuParams, rate_hz: float, rng: np.random.Generator):
         self.p = params
+        self.rng = rng
         self.dt = 1.0 / rate_hz
         self.gyro_std = params.gyro_noise_density * math.sqrt(rate_hz)
         self.accel_std = params.accel_noise_density * math.sqrt(rate_hz)
@@ -61,17 +55,41 @@ class Imu:
         self.accel_walk = params.accel_bias_walk * math.sqrt(self.dt)
         self.gyro_bias = rng.standard_normal(3) * params.gyro_bias_init
         self.accel_bias = rng.standard_normal(3) * params.accel_bias_init
-        self._n = [_NoiseBlock(rng) for _ in range(4)]
+        self.gains = np.array([self.gyro_std, self.accel_std, self.gyro_walk, self.accel_walk])
+        self.noise = np.empty((4, NOISE_BLOCK, 3))
+        for k in range(4):
+            self.noise[k] = rng.standard_normal((NOISE_BLOCK, 3))
+        self.index = np.zeros(1, dtype=np.int64)
+
+    def refill(self) -> None:
+        """Draw the next noise blocks (called when :attr:`index` reached the block end)."""
+        for k in (2, 3, 0, 1):
+            self.noise[k] = self.rng.standard_normal((NOISE_BLOCK, 3))
+        self.index[0] = 0
 
     def sample(
         self, omega: np.ndarray, specific_force: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        n = self._n
-        self.gyro_bias = self.gyro_bias + self.gyro_walk * n[2].next()
-        self.accel_bias = self.accel_bias + self.accel_walk * n[3].next()
-        gyro = omega + self.gyro_bias + self.gyro_std * n[0].next()
-        accel = specific_force + self.accel_bias + self.accel_std * n[1].next()
+        if self.index[0] >= NOISE_BLOCK:
+            self.refill()
+        gyro, accel = np.empty(3), np.empty(3)
+        imu_sample(self.noise, self.index, self.gains, self.gyro_bias, self.accel_bias,
+                   np.asarray(omega, dtype=float), np.asarray(specific_force, dtype=float),
+                   gyro, accel)
         return gyro, accel
+
+
+@njit(cache=True)
+def imu_sample(noise, index, gains, gyro_bias, accel_bias, omega, specific_force, gyro, accel):
+    """One IMU sample into ``gyro``, ``accel``: bias random walks, then white noise
+    (the caller refills ``noise`` when ``index`` reached its end)."""
+    i = index[0]
+    for a in range(3):
+        gyro_bias[a] = gyro_bias[a] + gains[2] * noise[2, i, a]
+        accel_bias[a] = accel_bias[a] + gains[3] * noise[3, i, a]
+        gyro[a] = omega[a] + gyro_bias[a] + gains[0] * noise[0, i, a]
+        accel[a] = specific_force[a] + accel_bias[a] + gains[1] * noise[1, i, a]
+    index[0] = i + 1
 
 
 @dataclass(frozen=True)
