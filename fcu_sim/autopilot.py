@@ -19,7 +19,7 @@ from fcu_sim import kernels
 from fcu_sim.commander import AttitudeSetpoint, Commander, Estimate
 from fcu_sim.control.allocation import QuadXAllocator
 from fcu_sim.control.attitude import AttitudeControl, thrust_to_attitude
-from fcu_sim.control.filters import LowPass1p
+from fcu_sim.control.filters import LowPass1p, derivative_lp1p
 from fcu_sim.control.position import PositionControl, TrajectorySetpoint
 from fcu_sim.control.rate import RateControl
 from fcu_sim.estimator import Estimator
@@ -40,7 +40,7 @@ class Autopilot:
         self.rate_control = RateControl(params, inner_hz)
         self.allocator = QuadXAllocator(rotor_positions, rotor_spin, km, params)
         self.vel_dot_lpf = LowPass1p(outer_hz, 5.0)  # PX4: velocity derivative at 5 Hz
-        self._prev_vel: np.ndarray | None = None
+        self._prev_vel = np.zeros(4)  # the last velocity estimate and a "set" flag
         self.fixed_thrust = fixed_thrust  # the 2-DoF rig holds T_c = m g (thesis §2.5)
         # outputs kept for telemetry and logs
         self.q_sp = np.array([1.0, 0.0, 0.0, 0.0])
@@ -80,10 +80,8 @@ class Autopilot:
         self.estimator.predict_position(t, dt)
         est = self.estimate()
         vel = est.velocity
-        if self._prev_vel is None:
-            self._prev_vel = vel.copy()
-        vel_dot = self.vel_dot_lpf.apply((vel - self._prev_vel) / dt)
-        self._prev_vel = vel.copy()
+        vel_dot = derivative_lp1p(vel, self._prev_vel, self.vel_dot_lpf.alpha,
+                                  self.vel_dot_lpf.state, dt)
         sp = self.commander.update(t, est, self.thrust_sp)
         self.active_setpoint = sp
         self._body_rate_sp = None

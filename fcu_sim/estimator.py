@@ -73,6 +73,7 @@ class Estimator:
         self.P[:] = np.diag([1.0, 0.25, 0.01])
         self._dt = -1.0
         self.acc_ned = np.zeros(3)  # kinematic acceleration estimate (NED)
+        self._mask = np.zeros(3, dtype=np.bool_)
         self._acc = np.zeros(4)  # rotated specific force summed since the last predict; count
         self.status = EstimatorStatus(attitude_valid=True)
         self._t = 0.0
@@ -86,11 +87,8 @@ class Estimator:
 
     def fuse_yaw(self, yaw_meas: float, dt_since: float = 0.02) -> None:
         """Pull the heading towards a yaw measurement (complementary, ~1 s time constant)."""
-        _, _, yaw = quat_to_euler(self.q)
-        err = wrap_pi(yaw_meas - yaw)
         gain = min(1.0, 2.0 * dt_since) if self.status.yaw_aligned else 1.0
-        dq = np.array([math.cos(0.5 * gain * err), 0.0, 0.0, math.sin(0.5 * gain * err)])
-        self.q = quat_multiply(dq, self.q)  # rotation about world down
+        yaw_pull(self.q, float(yaw_meas), gain)
         self.status.yaw_aligned = True
 
     # ---- position -------------------------------------------------------------------
@@ -99,13 +97,9 @@ class Estimator:
         self._t = t
         if self._acc[3] == 0:
             return
-        f_ned = self._acc[:3] / self._acc[3]
-        self._acc[:] = 0.0
         if dt != self._dt:
             self._set_dt(dt)
-        a = f_ned + np.array([0.0, 0.0, G])
-        kalman.predict(self.x, self.P, self._F, self._B, self._Q, a)
-        self.acc_ned = a - self.x[:, 2]
+        position_predict(self.x, self.P, self._F, self._B, self._Q, self._acc, self.acc_ned)
         timeout = self.params["EKF2_NOAID_TOUT"] * 1e-6
         aided = (t - self.status.time_last_aiding) <= timeout
         st = self.status
@@ -122,9 +116,11 @@ class Estimator:
     def fuse_position(self, sample: PositionSample, source: str) -> bool:
         """Fuse a position fix from ``source`` ('vision' or 'gps'); return True if used."""
         p = self.params
+        mask = self._mask
         if source == "vision":
             bits = int(p["EKF2_EV_CTRL"])
-            mask = np.array([bits & EV_HPOS, bits & EV_HPOS, bits & EV_VPOS], dtype=bool)
+            mask[0] = mask[1] = (bits & EV_HPOS) != 0
+            mask[2] = (bits & EV_VPOS) != 0
             std = p["EKF2_EVP_NOISE"]
             if bits & EV_YAW and math.isfinite(sample.yaw):
                 self.fuse_yaw(sample.yaw)
@@ -132,13 +128,12 @@ class Estimator:
             bits = int(p["EKF2_GPS_CTRL"])
             if int(p["EKF2_EV_CTRL"]) & (EV_HPOS | EV_VPOS):
                 return False  # vision configured: the GPS-like source is off
-            mask = np.array([bits & GPS_HPOS, bits & GPS_HPOS, bits & GPS_ALT], dtype=bool)
+            mask[0] = mask[1] = (bits & GPS_HPOS) != 0
+            mask[2] = (bits & GPS_ALT) != 0
             std = p["EKF2_GPS_P_NOISE"]
-        z = np.asarray(sample.position, dtype=float)
-        if not mask.any() or not np.all(np.isfinite(z[mask])):
+        if not position_fuse(self.x, self.P, np.asarray(sample.position, dtype=float), mask,
+                             std * std):
             return False
-        for axis in np.flatnonzero(mask):
-            kalman.update_position(self.x, self.P, axis, float(z[axis]), std * std)
         st = self.status
         st.time_last_aiding = self._t
         st.vision_fused = source == "vision"
@@ -189,3 +184,38 @@ def attitude_predict(q, gyro_bias, rates, acc_ned, acc, gyro, accel, dt, k_tilt,
     for i in range(3):
         acc[i] += f_ned[i]
     acc[3] += 1.0
+
+
+@njit(cache=True)
+def yaw_pull(q, yaw_meas, gain):
+    """Rotate ``q`` about world down by ``gain`` times the heading error (in place)."""
+    err = wrap_pi(yaw_meas - quat_to_euler(q)[2])
+    dq = np.array([math.cos(0.5 * gain * err), 0.0, 0.0, math.sin(0.5 * gain * err)])
+    q[:] = quat_multiply(dq, q)
+
+
+@njit(cache=True)
+def position_predict(x, P, F, B, Q, acc, acc_ned):
+    """Kalman prediction with the mean rotated specific force ``acc[:3] / acc[3]`` plus
+    gravity as input; resets the sum and writes the kinematic acceleration ``acc_ned``."""
+    a = acc[:3] / acc[3]
+    a[2] += G
+    acc[:] = 0.0
+    kalman.predict(x, P, F, B, Q, a)
+    for i in range(3):
+        acc_ned[i] = a[i] - x[i, 2]
+
+
+@njit(cache=True)
+def position_fuse(x, P, z, mask, r):
+    """Fuse the position fix ``z`` on the axes of ``mask`` (variance ``r``); False if no
+    axis is selected or a selected component is not finite."""
+    if not (mask[0] or mask[1] or mask[2]):
+        return False
+    for axis in range(3):
+        if mask[axis] and not math.isfinite(z[axis]):
+            return False
+    for axis in range(3):
+        if mask[axis]:
+            kalman.update_position(x, P, axis, z[axis], r)
+    return True

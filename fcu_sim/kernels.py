@@ -23,6 +23,7 @@ Argument groups (tuples of arrays, built by :meth:`Autopilot.kernel_args`):
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from fcu_sim.control.allocation import allocate_with_priorities, thrust_curve_inverse
@@ -30,7 +31,7 @@ from fcu_sim.control.attitude import attitude_rate_setpoint
 from fcu_sim.control.filters import lp2p_apply
 from fcu_sim.control.rate import rate_update
 from fcu_sim.estimator import attitude_predict
-from fcu_sim.physics.quadrotor import rk4_step
+from fcu_sim.physics.quadrotor import rk4_inplace
 from fcu_sim.physics.rotation import quat_to_dcm
 from fcu_sim.physics.sensors import imu_sample
 
@@ -91,6 +92,7 @@ def advance(tick, end, inner_period, dt, body, v_prev, gravity, omega_max, imu, 
     w = v_prev.copy()
     gyro = v_prev.copy()
     accel = v_prev.copy()
+    work = np.empty((5, x.shape[0]))
     while tick < end:
         if tick % inner_period == 0:
             if index[0] >= noise.shape[1]:
@@ -108,8 +110,7 @@ def advance(tick, end, inner_period, dt, body, v_prev, gravity, omega_max, imu, 
             inner_step(gyro, accel, dt_imu, est, rc, att, alloc, cmd, out)
             for i in range(4):
                 omega_ref[i] = motors[i] * omega_max
-        xn, og = rk4_step(x, omega_ref, prm, f_ext, tau_ext, wind, dt)
-        x[:] = xn
+        og = rk4_inplace(x, omega_ref, prm, f_ext, tau_ext, wind, dt, work)
         on_ground = 1 if og else 0
         tick += 1
     return tick, on_ground

@@ -87,20 +87,51 @@ def lp2p_apply(coef, state, sample, out):
 
 
 class LowPass1p:
-    """First-order low-pass ``y += α (x - y)`` with ``α = dt / (dt + 1/(2π f_c))``."""
+    """First-order low-pass ``y += α (x - y)`` with ``α = dt / (dt + 1/(2π f_c))``; the first
+    sample starts it. The state ``[y, initialised]`` is one flat array (:func:`lp1p_apply`)."""
 
     def __init__(self, sample_hz: float, cutoff_hz: float, size: int = 3):
         dt = 1.0 / sample_hz
         self.alpha = dt / (dt + 1.0 / (2.0 * math.pi * cutoff_hz)) if cutoff_hz > 0 else 1.0
-        self.y: np.ndarray | None = None
         self.size = size
+        self.state = np.zeros(size + 1)
+
+    @property
+    def y(self) -> np.ndarray | None:
+        return self.state[: self.size].copy() if self.state[self.size] else None
 
     def reset(self, value: np.ndarray) -> None:
-        self.y = np.array(value, dtype=float)
+        self.state[: self.size] = value
+        self.state[self.size] = 1.0
 
     def apply(self, sample: np.ndarray) -> np.ndarray:
-        if self.y is None:
-            self.y = np.array(sample, dtype=float)
-        else:
-            self.y = self.y + self.alpha * (sample - self.y)
-        return self.y
+        out = np.empty(self.size)
+        lp1p_apply(self.alpha, self.state, np.asarray(sample, dtype=float), out)
+        return out
+
+
+@njit(cache=True)
+def lp1p_apply(alpha, state, sample, out):
+    n = sample.shape[0]
+    if state[n] == 0.0:
+        state[:n] = sample
+        state[n] = 1.0
+    else:
+        for i in range(n):
+            state[i] = state[i] + alpha * (sample[i] - state[i])
+    out[:] = state[:n]
+
+
+@njit(cache=True)
+def derivative_lp1p(x, prev, alpha, state, dt):
+    """Low-passed finite difference ``(x − prev)/dt`` (``prev = [x_prev, set]``, the first
+    call differentiates against ``x`` itself); updates ``prev`` and ``state`` in place."""
+    n = x.shape[0]
+    if prev[n] == 0.0:
+        prev[:n] = x
+        prev[n] = 1.0
+    d = (x - prev[:n]) / dt
+    prev[:n] = x
+    out = np.empty(n)
+    lp1p_apply(alpha, state, d, out)
+    return out

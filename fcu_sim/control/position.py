@@ -81,6 +81,9 @@ class PositionControl:
         self.thr_max = p["MPC_THR_MAX"]
         self.thr_xy_marg = p["MPC_THR_XY_MARG"]
         self.tilt_max = math.radians(p["MPC_TILTMAX_AIR"])
+        self._limits = np.array([self.vel_max_xy, self.vel_max_up, self.vel_max_dn,
+                                 self.thr_hover, self.thr_min, self.thr_max, self.thr_xy_marg,
+                                 self.tilt_max])
         self._version = p.version
 
     def reset_integral(self) -> None:
@@ -98,14 +101,23 @@ class PositionControl:
         if self._version != self.params.version:
             self._reload()
         dt = min(max(dt, 0.002), 0.04)  # PX4 clamps dt to 2-40 ms
-        limits = np.array([self.vel_max_xy, self.vel_max_up, self.vel_max_dn, self.thr_hover,
-                           self.thr_min, self.thr_max, self.thr_xy_marg,
-                           self.tilt_max if tilt_max is None else tilt_max])
-        thr_sp, self.vel_sp, self.acc_sp = position_control_step(
+        limits = self._limits
+        limits[7] = self.tilt_max if tilt_max is None else tilt_max
+        thr_sp, self.vel_sp, self.acc_sp, ok = position_control_checked(
             sp.position, sp.velocity, sp.acceleration, pos, vel, vel_dot, dt,
             self.Kp, self.Kv, self.Ki, self.Kd, limits, self.vel_int)
         self.thr_sp = thr_sp
-        return thr_sp, bool(np.all(np.isfinite(thr_sp)))
+        return thr_sp, ok
+
+
+@njit(cache=True)
+def position_control_checked(p_sp, v_sp_ff, a_sp_ff, pos, vel, vel_dot, dt, Kp, Kv, Ki, Kd,
+                             limits, vel_int):
+    """:func:`position_control_step` and whether its thrust vector is finite."""
+    thr_sp, vel_sp, acc_sp = position_control_step(p_sp, v_sp_ff, a_sp_ff, pos, vel, vel_dot, dt,
+                                                   Kp, Kv, Ki, Kd, limits, vel_int)
+    ok = math.isfinite(thr_sp[0]) and math.isfinite(thr_sp[1]) and math.isfinite(thr_sp[2])
+    return thr_sp, vel_sp, acc_sp, ok
 
 
 @njit(cache=True)

@@ -190,12 +190,18 @@ def rk4_step(x, omega_ref, prm, f_ext, tau_ext, wind, dt):
 
     Returns ``(x_next, on_ground)``.
     """
+    xn = x.copy()
+    on_ground = rk4_inplace(xn, omega_ref, prm, f_ext, tau_ext, wind, dt,
+                            np.empty((5, x.shape[0])))
+    return xn, on_ground
+
+
+@njit(cache=True)
+def rk4_inplace(x, omega_ref, prm, f_ext, tau_ext, wind, dt, work):
+    """:func:`rk4_step` on ``x`` in place, with ``work`` (5, n) as scratch (no allocation);
+    returns ``on_ground``."""
     n = x.shape[0]
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    tmp = np.empty(n)
+    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
     _derivative(x, omega_ref, prm, f_ext, tau_ext, wind, k1)
     for i in range(n):
         tmp[i] = x[i] + 0.5 * dt * k1[i]
@@ -206,14 +212,12 @@ def rk4_step(x, omega_ref, prm, f_ext, tau_ext, wind, dt):
     for i in range(n):
         tmp[i] = x[i] + dt * k3[i]
     _derivative(tmp, omega_ref, prm, f_ext, tau_ext, wind, k4)
-    xn = np.empty(n)
     for i in range(n):
-        xn[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    qn = np.sqrt(xn[6] ** 2 + xn[7] ** 2 + xn[8] ** 2 + xn[9] ** 2)
+        x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    qn = np.sqrt(x[6] ** 2 + x[7] ** 2 + x[8] ** 2 + x[9] ** 2)
     for i in range(6, 10):
-        xn[i] /= qn
-    on_ground = _ground_contact(xn, prm, f_ext)
-    return xn, on_ground
+        x[i] /= qn
+    return _ground_contact(x, prm, f_ext)
 
 
 @njit(cache=True)

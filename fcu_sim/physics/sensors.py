@@ -110,7 +110,13 @@ class PositionSample:
 
 
 class PositionSensor:
-    """Samples the truth at ``rate_hz`` and delivers each sample ``latency`` later."""
+    """Samples the truth at ``rate_hz`` and delivers each sample ``latency`` later.
+
+    The noise (3 position + 1 yaw standard normals per capture) is drawn from the sensor's
+    own generator in blocks: the same numbers, in the same order, as one draw per capture.
+    """
+
+    BLOCK = 256
 
     def __init__(self, params: PositionSensorParams, rng: np.random.Generator):
         self.p = params
@@ -118,6 +124,8 @@ class PositionSensor:
         self.period = 1.0 / params.rate_hz
         self.next_capture = 0.0
         self._queue: deque[tuple[float, PositionSample]] = deque()
+        self._noise = np.empty((0, 4))
+        self._i = 0
 
     def poll(self, t: float, position: np.ndarray, yaw: float) -> list[PositionSample]:
         """Capture if due; return the samples whose delivery time has come."""
@@ -125,14 +133,19 @@ class PositionSensor:
             self.next_capture += self.period
             if self.next_capture <= t:
                 self.next_capture = t + self.period
-            noise = self.rng.standard_normal(4)
-            sample = PositionSample(
-                t,
-                position + self.p.position_std * noise[:3],
-                yaw + self.p.yaw_std * noise[3],
-            )
-            self._queue.append((t + self.p.latency, sample))
+            if self._i >= len(self._noise):
+                self._noise = self.rng.standard_normal((self.BLOCK, 4))
+                self._i = 0
+            noise = self._noise[self._i]
+            self._i += 1
+            p = self.p
+            sample = PositionSample(t, position + p.position_std * noise[:3],
+                                    yaw + p.yaw_std * float(noise[3]))
+            self._queue.append((t + p.latency, sample))
+        queue = self._queue
+        if not queue or queue[0][0] > t + 1e-12:
+            return []
         out = []
-        while self._queue and self._queue[0][0] <= t + 1e-12:
-            out.append(self._queue.popleft()[1])
+        while queue and queue[0][0] <= t + 1e-12:
+            out.append(queue.popleft()[1])
         return out
