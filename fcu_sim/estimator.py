@@ -29,6 +29,8 @@ from fcu_sim import kalman
 from fcu_sim.physics.rotation import (
     cross3,
     integrate_quat,
+    mat_t_vec3,
+    mat_vec3,
     norm3,
     quat_multiply,
     quat_to_dcm,
@@ -161,7 +163,7 @@ def complementary_step(q, gyro_bias, gyro, accel, acc_ned, dt, k_tilt, k_bias):
     (I gain ``k_bias``), integrate. Returns ``(q, gyro_bias, rates, R f_meas)``."""
     omega = gyro - gyro_bias
     R = quat_to_dcm(q)
-    f_expected = R.T @ (acc_ned - np.array([0.0, 0.0, G]))
+    f_expected = mat_t_vec3(R, acc_ned - np.array([0.0, 0.0, G]))
     n_m = norm3(accel)
     n_e = norm3(f_expected)
     bias = gyro_bias
@@ -169,7 +171,7 @@ def complementary_step(q, gyro_bias, gyro, accel, acc_ned, dt, k_tilt, k_bias):
         err = cross3(accel / n_m, f_expected / n_e)
         omega = omega + k_tilt * err
         bias = gyro_bias - k_bias * err * dt
-    return integrate_quat(q, omega, dt), bias, omega, R @ accel
+    return integrate_quat(q, omega, dt), bias, omega, mat_vec3(R, accel)
 
 
 @njit(cache=True)

@@ -13,6 +13,7 @@ from numba import njit
 from fcu_sim.physics.rotation import (
     cross3,
     dcm_to_quat,
+    dot3,
     norm3,
     quat_conjugate,
     quat_multiply,
@@ -33,8 +34,8 @@ def quat_from_two_vectors(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
             axis = cross3(src, np.array([0.0, 1.0, 0.0]))
         axis = axis / norm3(axis)
         return np.array([0.0, axis[0], axis[1], axis[2]])
-    q = np.array([dt + math.sqrt((src @ src) * (dst @ dst)), cr[0], cr[1], cr[2]])
-    return q / math.sqrt(q @ q)
+    q = np.array([dt + math.sqrt(dot3(src, src) * dot3(dst, dst)), cr[0], cr[1], cr[2]])
+    return q / math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
 
 
 @njit(cache=True)

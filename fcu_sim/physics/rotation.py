@@ -36,3 +36,25 @@ def integrate_quat(q: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
     dq = np.array([math.cos(angle / 2), omega[0] * s, omega[1] * s, omega[2] * s])
     qn = quat_multiply(q, dq)
     return qn / math.sqrt(qn[0] ** 2 + qn[1] ** 2 + qn[2] ** 2 + qn[3] ** 2)
+
+
+@njit(cache=True)
+def dot3(a: np.ndarray, b: np.ndarray) -> float:
+    """``a · b`` of 3-vectors (in registers: no BLAS call from nopython code)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True)
+def mat_vec3(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R v`` for a 3x3 ``R``."""
+    return np.array([R[0, 0] * v[0] + R[0, 1] * v[1] + R[0, 2] * v[2],
+                     R[1, 0] * v[0] + R[1, 1] * v[1] + R[1, 2] * v[2],
+                     R[2, 0] * v[0] + R[2, 1] * v[1] + R[2, 2] * v[2]])
+
+
+@njit(cache=True)
+def mat_t_vec3(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``Rᵀ v`` for a 3x3 ``R``."""
+    return np.array([R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2],
+                     R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2],
+                     R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]])
