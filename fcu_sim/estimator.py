@@ -27,13 +27,7 @@ from numba import njit
 
 from fcu_sim import kalman
 from fcu_sim.physics.rotation import (
-    cross3,
-    integrate_quat,
-    mat_t_vec3,
-    mat_vec3,
-    norm3,
     quat_multiply,
-    quat_to_dcm,
     quat_to_euler,
     wrap_pi,
 )
@@ -161,31 +155,55 @@ def complementary_step(q, gyro_bias, gyro, accel, acc_ned, dt, k_tilt, k_bias):
     """One attitude step: rotate the estimate so that the expected specific force
     ``Rᵀ(a − g)`` moves towards the measured one (P gain ``k_tilt``), learn the gyro bias
     (I gain ``k_bias``), integrate. Returns ``(q, gyro_bias, rates, R f_meas)``."""
-    omega = gyro - gyro_bias
-    R = quat_to_dcm(q)
-    f_expected = mat_t_vec3(R, acc_ned - np.array([0.0, 0.0, G]))
-    n_m = norm3(accel)
-    n_e = norm3(f_expected)
-    bias = gyro_bias
-    if n_m > 1e-3 and n_e > 1e-3:
-        err = cross3(accel / n_m, f_expected / n_e)
-        omega = omega + k_tilt * err
-        bias = gyro_bias - k_bias * err * dt
-    return integrate_quat(q, omega, dt), bias, omega, mat_vec3(R, accel)
+    qn, bn, rates, acc = q.copy(), gyro_bias.copy(), np.empty(3), np.zeros(4)
+    attitude_predict(qn, bn, rates, acc_ned, acc, gyro, accel, dt, k_tilt, k_bias)
+    return qn, bn, rates, acc[:3].copy()
 
 
 @njit(cache=True)
 def attitude_predict(q, gyro_bias, rates, acc_ned, acc, gyro, accel, dt, k_tilt, k_bias):
-    """:func:`complementary_step` in place on the estimator's arrays; accumulates the rotated
-    specific force in ``acc`` (sum, count) for the next position prediction."""
-    qn, bn, om, f_ned = complementary_step(q, gyro_bias, gyro, accel, acc_ned, dt, k_tilt,
-                                           k_bias)
-    q[:] = qn
-    gyro_bias[:] = bn
-    rates[:] = om
-    for i in range(3):
-        acc[i] += f_ned[i]
+    """:func:`complementary_step` in place on the estimator's arrays (in registers, no
+    allocation); accumulates the rotated specific force ``R f_meas`` in ``acc`` (sum,
+    count) for the next position prediction."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    # R (body -> world), as quat_to_dcm
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    a0, a1, a2 = acc_ned[0], acc_ned[1], acc_ned[2] - G
+    e0 = r00 * a0 + r10 * a1 + r20 * a2  # f_expected = Rᵀ (a − g)
+    e1 = r01 * a0 + r11 * a1 + r21 * a2
+    e2 = r02 * a0 + r12 * a1 + r22 * a2
+    m0, m1, m2 = accel[0], accel[1], accel[2]
+    o0, o1, o2 = gyro[0] - gyro_bias[0], gyro[1] - gyro_bias[1], gyro[2] - gyro_bias[2]
+    n_m = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+    n_e = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    if n_m > 1e-3 and n_e > 1e-3:
+        u0, u1, u2 = m0 / n_m, m1 / n_m, m2 / n_m
+        v0, v1, v2 = e0 / n_e, e1 / n_e, e2 / n_e
+        c0, c1, c2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+        o0, o1, o2 = o0 + k_tilt * c0, o1 + k_tilt * c1, o2 + k_tilt * c2
+        gyro_bias[0] = gyro_bias[0] - k_bias * c0 * dt
+        gyro_bias[1] = gyro_bias[1] - k_bias * c1 * dt
+        gyro_bias[2] = gyro_bias[2] - k_bias * c2 * dt
+    rates[0], rates[1], rates[2] = o0, o1, o2
+    acc[0] += r00 * m0 + r01 * m1 + r02 * m2
+    acc[1] += r10 * m0 + r11 * m1 + r12 * m2
+    acc[2] += r20 * m0 + r21 * m1 + r22 * m2
     acc[3] += 1.0
+    # integrate_quat: q ⊗ exp(ω dt / 2), exact for a constant rate over dt
+    n = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+    angle = n * dt
+    if angle < 1e-12:
+        return
+    s = math.sin(angle / 2) / n
+    dw, dx, dy, dz = math.cos(angle / 2), o0 * s, o1 * s, o2 * s
+    qw = w * dw - x * dx - y * dy - z * dz
+    qx = w * dx + x * dw + y * dz - z * dy
+    qy = w * dy - x * dz + y * dw + z * dx
+    qz = w * dz + x * dy - y * dx + z * dw
+    qn = math.sqrt(qw**2 + qx**2 + qy**2 + qz**2)
+    q[0], q[1], q[2], q[3] = qw / qn, qx / qn, qy / qn, qz / qn
 
 
 @njit(cache=True)

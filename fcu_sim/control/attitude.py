@@ -13,11 +13,7 @@ from numba import njit
 from fcu_sim.physics.rotation import (
     cross3,
     dcm_to_quat,
-    dot3,
     norm3,
-    quat_conjugate,
-    quat_multiply,
-    quat_to_dcm,
 )
 from learnfly.px4 import ParamStore
 
@@ -25,17 +21,54 @@ from learnfly.px4 import ParamStore
 @njit(cache=True)
 def quat_from_two_vectors(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     """Shortest rotation taking unit vector ``src`` to ``dst``."""
-    cr = cross3(src, dst)
-    dt = src[0] * dst[0] + src[1] * dst[1] + src[2] * dst[2]
-    if norm3(cr) < 1e-6 and dt < 0:
+    return np.array(_two_vectors((src[0], src[1], src[2]), (dst[0], dst[1], dst[2])))
+
+
+@njit(cache=True)
+def _two_vectors(s, d):
+    """:func:`quat_from_two_vectors` on register tuples (no allocation in the rate loop)."""
+    cr = (s[1] * d[2] - s[2] * d[1], s[2] * d[0] - s[0] * d[2], s[0] * d[1] - s[1] * d[0])
+    dt = s[0] * d[0] + s[1] * d[1] + s[2] * d[2]
+    if math.sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]) < 1e-6 and dt < 0:
         # opposite vectors: rotate 180° about an axis orthogonal to src
-        axis = cross3(src, np.array([1.0, 0.0, 0.0]))
+        axis = cross3(np.array([s[0], s[1], s[2]]), np.array([1.0, 0.0, 0.0]))
         if norm3(axis) < 1e-6:
-            axis = cross3(src, np.array([0.0, 1.0, 0.0]))
+            axis = cross3(np.array([s[0], s[1], s[2]]), np.array([0.0, 1.0, 0.0]))
         axis = axis / norm3(axis)
-        return np.array([0.0, axis[0], axis[1], axis[2]])
-    q = np.array([dt + math.sqrt(dot3(src, src) * dot3(dst, dst)), cr[0], cr[1], cr[2]])
-    return q / math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        return (0.0, axis[0], axis[1], axis[2])
+    ss = s[0] * s[0] + s[1] * s[1] + s[2] * s[2]
+    dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    q = (dt + math.sqrt(ss * dd), cr[0], cr[1], cr[2])
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+@njit(cache=True)
+def _qmul(p, q):
+    """Hamilton product on register tuples (the formula of ``learnfly.geometry``)."""
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return (pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw)
+
+
+@njit(cache=True)
+def _conj(q):
+    return (q[0], -q[1], -q[2], -q[3])
+
+
+@njit(cache=True)
+def _canonical(q):
+    return (-q[0], -q[1], -q[2], -q[3]) if q[0] < 0 else q
+
+
+@njit(cache=True)
+def _e_z(q):
+    """Third column of the rotation matrix of ``q`` (body z in the world)."""
+    w, x, y, z = q
+    return (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
 
 
 @njit(cache=True)
@@ -100,22 +133,31 @@ class AttitudeControl:
 def attitude_rate_setpoint(q, q_d, yawspeed_ff, gain, yaw_w, rate_limit):
     """PX4 ``AttitudeControl::update``: reduced attitude first, yaw mixed in with weight
     ``yaw_w``; ``e = 2 imag(canonical(q⁻¹ q_d'))``, ``ω_sp = K ⊙ e`` (+ yaw-rate feed-forward)."""
-    R = quat_to_dcm(q)
-    e_z = R[:, 2].copy()
-    e_z_d = quat_to_dcm(q_d)[:, 2].copy()
-    qd_red = quat_from_two_vectors(e_z, e_z_d)
+    qt = (q[0], q[1], q[2], q[3])
+    qdt = (q_d[0], q_d[1], q_d[2], q_d[3])
+    qd_red = _two_vectors(_e_z(qt), _e_z(qdt))
     if abs(qd_red[1]) > 1 - 1e-5 or abs(qd_red[2]) > 1 - 1e-5:
-        qd_red = q_d.copy()  # vehicle and thrust exactly opposite
+        qd_red = qdt  # vehicle and thrust exactly opposite
     else:
-        qd_red = quat_multiply(qd_red, q)  # reduced desired attitude in the world frame
-    q_mix = canonical(quat_multiply(quat_conjugate(qd_red), q_d))
+        qd_red = _qmul(qd_red, qt)  # reduced desired attitude in the world frame
+    q_mix = _canonical(_qmul(_conj(qd_red), qdt))
     w = min(max(q_mix[0], -1.0), 1.0)
     z = min(max(q_mix[3], -1.0), 1.0)
-    qd = quat_multiply(
-        qd_red, np.array([math.cos(yaw_w * math.acos(w)), 0.0, 0.0, math.sin(yaw_w * math.asin(z))])
-    )
-    qe = canonical(quat_multiply(quat_conjugate(q), qd))
-    rate_sp = 2.0 * qe[1:] * gain
+    qd = _qmul(qd_red, (math.cos(yaw_w * math.acos(w)), 0.0, 0.0,
+                        math.sin(yaw_w * math.asin(z))))
+    qe = _canonical(_qmul(_conj(qt), qd))
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = 2.0 * qe[1 + i] * gain[i]
     if math.isfinite(yawspeed_ff):
-        rate_sp = rate_sp + R.T[:, 2] * yawspeed_ff  # world z in body, times the yaw rate
-    return np.minimum(np.maximum(rate_sp, -rate_limit), rate_limit)
+        # world z in body (row 2 of R), times the yaw rate
+        qw, qx, qy, qz = qt
+        row2 = (2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy))
+        for i in range(3):
+            out[i] = out[i] + row2[i] * yawspeed_ff
+    for i in range(3):
+        if out[i] < -rate_limit[i]:
+            out[i] = -rate_limit[i]
+        if out[i] > rate_limit[i]:
+            out[i] = rate_limit[i]
+    return out
