@@ -66,6 +66,11 @@ def learnfly_circle(seconds: float) -> dict:
     return {"wall": time.perf_counter() - t0, "cpu": time.process_time() - c0}
 
 
+def _sig(x: float) -> float:
+    """``x`` to three significant digits."""
+    return float(f"{x:.3g}")
+
+
 def rotorpy_python(arg: str | None) -> tuple[str | None, str]:
     """The interpreter with RotorPy, or None and why not."""
     exe = arg or os.environ.get("ROTORPY_PYTHON") or str(ROOT / ".venv-rotorpy/bin/python")
@@ -101,16 +106,17 @@ def main() -> None:
                 sys.exit(f"peers: RotorPy failed:\n{out.stderr[-1500:]}")
             runs[key].append(json.loads(out.stdout.strip().splitlines()[-1]))
     result: dict = {"seconds": args.seconds, "rounds": args.rounds}
+    med = {}
     for key, rs in runs.items():
+        med[key] = float(np.median([args.seconds / r["cpu"] for r in rs]))
         result[key] = {
-            "rtf_wall": [round(args.seconds / r["wall"], 1) for r in rs],
-            "rtf_cpu": [round(args.seconds / r["cpu"], 1) for r in rs],
-            "median_rtf_wall": round(float(np.median([args.seconds / r["wall"] for r in rs])), 1),
-            "median_rtf_cpu": round(float(np.median([args.seconds / r["cpu"] for r in rs])), 1),
+            "rtf_wall": [_sig(args.seconds / r["wall"]) for r in rs],
+            "rtf_cpu": [_sig(args.seconds / r["cpu"]) for r in rs],
+            "median_rtf_wall": _sig(float(np.median([args.seconds / r["wall"] for r in rs]))),
+            "median_rtf_cpu": _sig(med[key]),
         }
     for key in ("rotorpy_1000hz", "rotorpy_100hz"):
-        result[f"ratio_cpu_vs_{key}"] = round(result["learnfly"]["median_rtf_cpu"]
-                                              / result[key]["median_rtf_cpu"], 1)
+        result[f"ratio_cpu_vs_{key}"] = _sig(med["learnfly"] / med[key])
     print(json.dumps(result, indent=1))
 
 
