@@ -27,11 +27,7 @@ from numba import njit
 
 from fcu_sim import kalman
 from fcu_sim.physics.rotation import (
-    cross3,
-    integrate_quat,
-    norm3,
     quat_multiply,
-    quat_to_dcm,
     quat_to_euler,
     wrap_pi,
 )
@@ -73,42 +69,33 @@ class Estimator:
         self.P[:] = np.diag([1.0, 0.25, 0.01])
         self._dt = -1.0
         self.acc_ned = np.zeros(3)  # kinematic acceleration estimate (NED)
-        self._acc_sum = np.zeros(3)
-        self._acc_n = 0
+        self._mask = np.zeros(3, dtype=np.bool_)
+        self._acc = np.zeros(4)  # rotated specific force summed since the last predict; count
         self.status = EstimatorStatus(attitude_valid=True)
         self._t = 0.0
 
     # ---- attitude -------------------------------------------------------------------
     def predict_attitude(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
-        """Integrate the gyro and correct the tilt with the specific force."""
-        self.q, self.gyro_bias, self.rates, f_ned = complementary_step(
-            self.q, self.gyro_bias, gyro, accel, self.acc_ned, dt, self.K_TILT, self.K_BIAS)
-        self._acc_sum += f_ned
-        self._acc_n += 1
+        """Integrate the gyro and correct the tilt with the specific force (in place)."""
+        attitude_predict(self.q, self.gyro_bias, self.rates, self.acc_ned, self._acc,
+                         np.asarray(gyro, dtype=float), np.asarray(accel, dtype=float), dt,
+                         self.K_TILT, self.K_BIAS)
 
     def fuse_yaw(self, yaw_meas: float, dt_since: float = 0.02) -> None:
         """Pull the heading towards a yaw measurement (complementary, ~1 s time constant)."""
-        _, _, yaw = quat_to_euler(self.q)
-        err = wrap_pi(yaw_meas - yaw)
         gain = min(1.0, 2.0 * dt_since) if self.status.yaw_aligned else 1.0
-        dq = np.array([math.cos(0.5 * gain * err), 0.0, 0.0, math.sin(0.5 * gain * err)])
-        self.q = quat_multiply(dq, self.q)  # rotation about world down
+        yaw_pull(self.q, float(yaw_meas), gain)
         self.status.yaw_aligned = True
 
     # ---- position -------------------------------------------------------------------
     def predict_position(self, t: float, dt: float) -> None:
         """Propagate p, v, accelerometer bias with the mean rotated specific force."""
         self._t = t
-        if self._acc_n == 0:
+        if self._acc[3] == 0:
             return
-        f_ned = self._acc_sum / self._acc_n
-        self._acc_sum = np.zeros(3)
-        self._acc_n = 0
         if dt != self._dt:
             self._set_dt(dt)
-        a = f_ned + np.array([0.0, 0.0, G])
-        kalman.predict(self.x, self.P, self._F, self._B, self._Q, a)
-        self.acc_ned = a - self.x[:, 2]
+        position_predict(self.x, self.P, self._F, self._B, self._Q, self._acc, self.acc_ned)
         timeout = self.params["EKF2_NOAID_TOUT"] * 1e-6
         aided = (t - self.status.time_last_aiding) <= timeout
         st = self.status
@@ -125,9 +112,11 @@ class Estimator:
     def fuse_position(self, sample: PositionSample, source: str) -> bool:
         """Fuse a position fix from ``source`` ('vision' or 'gps'); return True if used."""
         p = self.params
+        mask = self._mask
         if source == "vision":
             bits = int(p["EKF2_EV_CTRL"])
-            mask = np.array([bits & EV_HPOS, bits & EV_HPOS, bits & EV_VPOS], dtype=bool)
+            mask[0] = mask[1] = (bits & EV_HPOS) != 0
+            mask[2] = (bits & EV_VPOS) != 0
             std = p["EKF2_EVP_NOISE"]
             if bits & EV_YAW and math.isfinite(sample.yaw):
                 self.fuse_yaw(sample.yaw)
@@ -135,13 +124,12 @@ class Estimator:
             bits = int(p["EKF2_GPS_CTRL"])
             if int(p["EKF2_EV_CTRL"]) & (EV_HPOS | EV_VPOS):
                 return False  # vision configured: the GPS-like source is off
-            mask = np.array([bits & GPS_HPOS, bits & GPS_HPOS, bits & GPS_ALT], dtype=bool)
+            mask[0] = mask[1] = (bits & GPS_HPOS) != 0
+            mask[2] = (bits & GPS_ALT) != 0
             std = p["EKF2_GPS_P_NOISE"]
-        z = np.asarray(sample.position, dtype=float)
-        if not mask.any() or not np.all(np.isfinite(z[mask])):
+        if not position_fuse(self.x, self.P, np.asarray(sample.position, dtype=float), mask,
+                             std * std):
             return False
-        for axis in np.flatnonzero(mask):
-            kalman.update_position(self.x, self.P, axis, float(z[axis]), std * std)
         st = self.status
         st.time_last_aiding = self._t
         st.vision_fused = source == "vision"
@@ -167,14 +155,87 @@ def complementary_step(q, gyro_bias, gyro, accel, acc_ned, dt, k_tilt, k_bias):
     """One attitude step: rotate the estimate so that the expected specific force
     ``Rᵀ(a − g)`` moves towards the measured one (P gain ``k_tilt``), learn the gyro bias
     (I gain ``k_bias``), integrate. Returns ``(q, gyro_bias, rates, R f_meas)``."""
-    omega = gyro - gyro_bias
-    R = quat_to_dcm(q)
-    f_expected = R.T @ (acc_ned - np.array([0.0, 0.0, G]))
-    n_m = norm3(accel)
-    n_e = norm3(f_expected)
-    bias = gyro_bias
+    qn, bn, rates, acc = q.copy(), gyro_bias.copy(), np.empty(3), np.zeros(4)
+    attitude_predict(qn, bn, rates, acc_ned, acc, gyro, accel, dt, k_tilt, k_bias)
+    return qn, bn, rates, acc[:3].copy()
+
+
+@njit(cache=True)
+def attitude_predict(q, gyro_bias, rates, acc_ned, acc, gyro, accel, dt, k_tilt, k_bias):
+    """:func:`complementary_step` in place on the estimator's arrays (in registers, no
+    allocation); accumulates the rotated specific force ``R f_meas`` in ``acc`` (sum,
+    count) for the next position prediction."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    # R (body -> world), as quat_to_dcm
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    a0, a1, a2 = acc_ned[0], acc_ned[1], acc_ned[2] - G
+    e0 = r00 * a0 + r10 * a1 + r20 * a2  # f_expected = Rᵀ (a − g)
+    e1 = r01 * a0 + r11 * a1 + r21 * a2
+    e2 = r02 * a0 + r12 * a1 + r22 * a2
+    m0, m1, m2 = accel[0], accel[1], accel[2]
+    o0, o1, o2 = gyro[0] - gyro_bias[0], gyro[1] - gyro_bias[1], gyro[2] - gyro_bias[2]
+    n_m = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+    n_e = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
     if n_m > 1e-3 and n_e > 1e-3:
-        err = cross3(accel / n_m, f_expected / n_e)
-        omega = omega + k_tilt * err
-        bias = gyro_bias - k_bias * err * dt
-    return integrate_quat(q, omega, dt), bias, omega, R @ accel
+        u0, u1, u2 = m0 / n_m, m1 / n_m, m2 / n_m
+        v0, v1, v2 = e0 / n_e, e1 / n_e, e2 / n_e
+        c0, c1, c2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+        o0, o1, o2 = o0 + k_tilt * c0, o1 + k_tilt * c1, o2 + k_tilt * c2
+        gyro_bias[0] = gyro_bias[0] - k_bias * c0 * dt
+        gyro_bias[1] = gyro_bias[1] - k_bias * c1 * dt
+        gyro_bias[2] = gyro_bias[2] - k_bias * c2 * dt
+    rates[0], rates[1], rates[2] = o0, o1, o2
+    acc[0] += r00 * m0 + r01 * m1 + r02 * m2
+    acc[1] += r10 * m0 + r11 * m1 + r12 * m2
+    acc[2] += r20 * m0 + r21 * m1 + r22 * m2
+    acc[3] += 1.0
+    # integrate_quat: q ⊗ exp(ω dt / 2), exact for a constant rate over dt
+    n = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+    angle = n * dt
+    if angle < 1e-12:
+        return
+    s = math.sin(angle / 2) / n
+    dw, dx, dy, dz = math.cos(angle / 2), o0 * s, o1 * s, o2 * s
+    qw = w * dw - x * dx - y * dy - z * dz
+    qx = w * dx + x * dw + y * dz - z * dy
+    qy = w * dy - x * dz + y * dw + z * dx
+    qz = w * dz + x * dy - y * dx + z * dw
+    qn = math.sqrt(qw**2 + qx**2 + qy**2 + qz**2)
+    q[0], q[1], q[2], q[3] = qw / qn, qx / qn, qy / qn, qz / qn
+
+
+@njit(cache=True)
+def yaw_pull(q, yaw_meas, gain):
+    """Rotate ``q`` about world down by ``gain`` times the heading error (in place)."""
+    err = wrap_pi(yaw_meas - quat_to_euler(q)[2])
+    dq = np.array([math.cos(0.5 * gain * err), 0.0, 0.0, math.sin(0.5 * gain * err)])
+    q[:] = quat_multiply(dq, q)
+
+
+@njit(cache=True)
+def position_predict(x, P, F, B, Q, acc, acc_ned):
+    """Kalman prediction with the mean rotated specific force ``acc[:3] / acc[3]`` plus
+    gravity as input; resets the sum and writes the kinematic acceleration ``acc_ned``."""
+    a = acc[:3] / acc[3]
+    a[2] += G
+    acc[:] = 0.0
+    kalman.predict(x, P, F, B, Q, a)
+    for i in range(3):
+        acc_ned[i] = a[i] - x[i, 2]
+
+
+@njit(cache=True)
+def position_fuse(x, P, z, mask, r):
+    """Fuse the position fix ``z`` on the axes of ``mask`` (variance ``r``); False if no
+    axis is selected or a selected component is not finite."""
+    if not (mask[0] or mask[1] or mask[2]):
+        return False
+    for axis in range(3):
+        if mask[axis] and not math.isfinite(z[axis]):
+            return False
+    for axis in range(3):
+        if mask[axis]:
+            kalman.update_position(x, P, axis, z[axis], r)
+    return True
