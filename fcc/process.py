@@ -37,6 +37,7 @@ from fcc.mavsdk_executor import MavsdkExecutor, fcu_time, read_fcu
 from learnfly import commands as cmds
 from learnfly import keys
 from learnfly import messages as msg
+from learnfly.arena_secret import ArenaSecretError, add_secret_option, resolve
 from learnfly.clock import SimClock
 from learnfly.commands import CommandError
 from learnfly.payloads import PayloadError
@@ -60,6 +61,7 @@ class FccProcess:
                                       model=VehicleModel.load(args.model or args.vehicle,
                                                               args.profile)))
         self.clock = SimClock(args.speed)
+        self.secret = resolve(args.secret)
         self.inbox: queue.Queue = queue.Queue()
         self.stop = threading.Event()
         self._events_logged = 0
@@ -84,7 +86,7 @@ class FccProcess:
         from mavsdk.plugins.telemetry import Telemetry
 
         a = self.args
-        session = open_session(connect=a.zenoh_connect)
+        session = open_session(connect=a.zenoh_connect, secret=self.secret, role="fcc")
         veh = a.vehicle
         body = a.body or veh
         subs = [session.declare_subscriber(keys.mocap_key(body), self._on_mocap),
@@ -207,6 +209,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--connect-timeout", type=float, default=30.0,
                    help="wall s to wait for the FCU")
     add_parent_option(p)
+    add_secret_option(p)
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
     a = p.parse_args(argv)
     if a.zenoh_connect is None:
@@ -222,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(asctime)s fcc %(levelname)s %(message)s")
     try:
         proc = FccProcess(args)
-    except (TransportError, PayloadError, ValueError) as exc:
+    except (TransportError, PayloadError, ValueError, ArenaSecretError) as exc:
         print(f"fcc: {exc}", file=sys.stderr)
         return 2
 

@@ -122,6 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     z.add_argument("--telemetry-hz", type=_telemetry_rate, default=50.0, metavar="HZ",
                    help="rate of the FCU telemetry (estimate, attitude and thrust set-points) "
                         "in Hz of sim time; 0 = off")
+    z.add_argument("--secret", default=None, metavar="FILE",
+                   help="the arena secret file (authenticated Zenoh hub; default "
+                        "$LEARNFLY_ARENA_SECRET, else an open arena)")
     z.add_argument("--no-zenoh", action="store_true", help="do not publish the truth nor the "
                    "telemetry")
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))

@@ -116,7 +116,8 @@ class FcuSimProcess:
         if not a.no_zenoh:
             connect = a.zenoh_connect if a.zenoh_connect is not None else \
                 ["tcp/127.0.0.1:7447"] if not a.zenoh_listen else []
-            self.zenoh = ZenohOut(self.name, a.zenoh_listen, connect, a.telemetry_hz > 0)
+            self.zenoh = ZenohOut(self.name, a.zenoh_listen, connect, a.telemetry_hz > 0,
+                                   secret=a.secret)
             self.zenoh.start()
         # warm up before real time starts: the jitted physics and the loops' first calls
         # compile, and pymavlink builds its packers, in the first ~0.1 s of sim time

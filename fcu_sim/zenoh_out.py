@@ -29,12 +29,17 @@ class ZenohOut:
         Zenoh endpoints (loopback, checked by :func:`learnfly.transport.session_config`).
     telemetry : bool
         Declare the telemetry publisher too.
+    secret : str or None
+        The arena secret file (else ``$LEARNFLY_ARENA_SECRET``, else an open arena).
     """
 
-    def __init__(self, name: str, listen: list[str], connect: list[str], telemetry: bool):
+    def __init__(self, name: str, listen: list[str], connect: list[str], telemetry: bool,
+                 secret: str | None = None):
+        from learnfly.arena_secret import resolve
         from learnfly.transport import session_config
 
         session_config(listen=listen, connect=connect)  # bad endpoints: ValueError, exit 1
+        self.secret = resolve(secret)  # a bad file: ArenaSecretError (a ValueError), exit 1
         self.truth_key = keys.truth_key(name)
         self.telemetry_key = keys.telemetry_key(name) if telemetry else None
         self.listen, self.connect = listen, connect
@@ -55,7 +60,8 @@ class ZenohOut:
         warned = False
         while not self._stop.is_set():
             try:
-                session = open_session(listen=self.listen, connect=self.connect, wait=2.0)
+                session = open_session(listen=self.listen, connect=self.connect, wait=2.0,
+                                       secret=self.secret, role="fcu")
             except TransportError as exc:
                 if not warned:
                     log.warning("zenoh: %s; retrying, the truth is published once it opens",

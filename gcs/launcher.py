@@ -50,6 +50,7 @@ class Launcher:
     fcu_extra: list[str] = field(default_factory=list)
     api_port: int | None = None  # the FCC listens, fcu-sim sends (default 14540 + instance)
     arena: str = "flyart"
+    secret: Path | None = None  # the arena secret file (issue 15): each child gets --secret
     children: list[Spawned] = field(default_factory=list)
     dead: Spawned | None = None  # the first child found dead by the watcher
     say: object = None  # callable(text) for the one-line death notice (default: stderr)
@@ -69,7 +70,8 @@ class Launcher:
     @property
     def _parent(self) -> list[str]:
         """Every child exits (after landing) when this process dies: ``--parent-pid``."""
-        return ["--parent-pid", str(os.getpid())]
+        return ["--parent-pid", str(os.getpid())] + \
+            (["--secret", str(self.secret)] if self.secret is not None else [])
 
     def start(self) -> Launcher:
         self._spawn("mocap", ["gcs.mocap_process", "--arena", self.arena, "--listen",

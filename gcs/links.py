@@ -23,6 +23,7 @@ import numpy as np
 
 from gcs.arena import Arena
 from gcs.logwire import wire_inprocess
+from learnfly import arena_secret
 from learnfly import commands as cmds
 from learnfly.px4 import LandedState
 
@@ -130,12 +131,14 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
     try:
         if opts.kind == "spawn":
             run_dir.mkdir(parents=True, exist_ok=True)
+            secret = arena_secret.for_run(run_dir)  # issue 15: an authenticated arena
             launcher = Launcher(run_dir, vehicle, profile, opts.speed, seed, opts.instance,
                                 zenoh=opts.zenoh, fcu_extra=list(opts.fcu_extra),
                                 api_port=opts.api_port,
-                                arena=arena.source).start()
+                                arena=arena.source, secret=secret.path).start()
         node = GcsNode(arena, vehicle, speed=opts.speed, flightlog=flog,
-                       connect=[opts.zenoh]).start()
+                       connect=[opts.zenoh],
+                       secret=launcher.secret if launcher is not None else None).start()
         progress(f"waiting for {vehicle} (world truth and FCC status, up to "
                  f"{opts.wait:.0f} s)")
         t0 = time.monotonic()

@@ -23,6 +23,7 @@ from gcs.arena import load_arena
 from gcs.mocap import MocapEmulator, TruthSample
 from learnfly import keys
 from learnfly import messages as msg
+from learnfly.arena_secret import ArenaSecretError, add_secret_option, resolve
 from learnfly.config import ConfigError
 from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
@@ -34,8 +35,9 @@ class MocapNode:
     """Truth in, poses out, one emulator per tracked body."""
 
     def __init__(self, arena, listen: list[str], seed: int = 0,
-                 vehicles: list[str] | None = None):
+                 vehicles: list[str] | None = None, secret=None):
         self.arena = arena
+        self.secret = secret  # learnfly.arena_secret.ArenaSecret: authenticated hub
         self.listen = listen
         bodies = {b: v for b, v in arena.bodies.items() if vehicles is None or v in vehicles}
         self.emulators = {b: MocapEmulator(arena.mocap, [b], seed=seed + i)
@@ -46,7 +48,7 @@ class MocapNode:
         self._lock = threading.Lock()
 
     def start(self) -> MocapNode:
-        self.session = open_session(listen=self.listen)
+        self.session = open_session(listen=self.listen, secret=self.secret)
         self.pubs = {b: self.session.declare_publisher(keys.mocap_key(b)) for b in self.emulators}
         self.subs = [self.session.declare_subscriber(keys.truth_key(v), self._handler(b))
                      for b, v in self.vehicle_of.items()]
@@ -110,14 +112,15 @@ def main(argv: list[str] | None = None) -> int:
                    help="track only these vehicles (default: every body of the arena)")
     p.add_argument("--seed", type=int, default=1)
     add_parent_option(p)
+    add_secret_option(p)
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
     a = p.parse_args(argv)
     logging.basicConfig(level=a.log_level, stream=sys.stderr,
                         format="%(asctime)s mocap %(levelname)s %(message)s")
     try:
         node = MocapNode(load_arena(a.arena), a.listen or [DEFAULT_ENDPOINT], a.seed,
-                         a.vehicle).start()
-    except (ConfigError, TransportError) as exc:
+                         a.vehicle, resolve(a.secret)).start()
+    except (ConfigError, TransportError, ArenaSecretError) as exc:
         print(f"gcs mocap: {exc}", file=sys.stderr)
         return 2
     stop = threading.Event()

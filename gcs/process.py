@@ -23,6 +23,7 @@ from gcs.mocap import MocapPose
 from learnfly import commands as cmds
 from learnfly import keys
 from learnfly import messages as msg
+from learnfly.arena_secret import resolve
 from learnfly.clock import SimClock
 from learnfly.records import RecordError, SetpointRecord
 from learnfly.transport import DEFAULT_ENDPOINT, open_session
@@ -44,8 +45,9 @@ class GcsNode:
 
     def __init__(self, arena: Arena, vehicle: str, speed: float = 1.0,
                  connect: list[str] | None = None, flightlog: FlightLog | None = None,
-                 body: str | None = None, truth_name: str | None = None):
+                 body: str | None = None, truth_name: str | None = None, secret=None):
         self.arena = arena
+        self.secret = resolve(secret)  # a path, else $LEARNFLY_ARENA_SECRET, else open
         self.vehicle = vehicle
         self.truth_name = truth_name or vehicle
         self.body = body or next((b for b, v in arena.bodies.items() if v == vehicle), vehicle)
@@ -70,7 +72,7 @@ class GcsNode:
 
     # ---- lifecycle ------------------------------------------------------------------
     def start(self) -> GcsNode:
-        self._session = open_session(connect=self.connect)
+        self._session = open_session(connect=self.connect, secret=self.secret, role="gcs")
         s = self._session
         self._subs = [
             s.declare_subscriber(keys.truth_key(self.truth_name), self._on_truth),

@@ -4,21 +4,55 @@ Zenoh's default config listens on every interface and joins multicast scouting; 
 session is always a peer with explicit endpoints and multicast and gossip scouting off
 (docs/architecture.md, "Zenoh"). One side listens (``tcp/127.0.0.1:7447`` by default, the GCS), the
 others connect; several hosts need a ``zenohd`` router and ``connect`` endpoints only.
+
+Given the arena's secret (:mod:`learnfly.arena_secret`), the arena is authenticated (issue
+15): the hub (the session that listens) accepts only clients that prove a role's password
+(Zenoh's user/password authentication, ``transport.auth.usrpwd``: a challenge-response, the
+password never crosses the link) and applies access control by user name
+(``access_control``, default deny; :data:`PUBLISH` and :data:`SUBSCRIBE` say which role may
+put and subscribe on which key). A session without the secret cannot open a link to the hub
+at all, so it can neither publish nor subscribe.
 """
 
 from __future__ import annotations
 
+import ipaddress
 import json
+import os
 import re
+import tempfile
 import time
 from collections.abc import Sequence
+
+from learnfly.arena_secret import ROLES, ArenaSecret
+from learnfly.keys import ROOT
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 _ENDPOINT = re.compile(r"^(tcp|udp|quic|tls)/(\[[0-9a-fA-F:]+\]|[A-Za-z0-9.\-]+):(\d{1,5})$")
 
+# which role may put (PUBLISH) and subscribe (SUBSCRIBE) on which key (learnfly.keys); the
+# hub (gcs mocap) publishes the mocap poses from its own session, which ACL does not filter
+_TRUTH, _MOCAP, _COMMAND = f"{ROOT}/world/*/truth", f"{ROOT}/mocap/*/pose", f"{ROOT}/fcc/*/command"
+_STATUS, _SETPOINT, _TELEMETRY = (f"{ROOT}/fcc/*/status", f"{ROOT}/fcc/*/setpoint",
+                                  f"{ROOT}/fcu/*/telemetry")
+PUBLISH = {"gcs": (_COMMAND,), "fcc": (_STATUS, _SETPOINT), "fcu": (_TRUTH, _TELEMETRY)}
+SUBSCRIBE = {"gcs": (_TRUTH, _MOCAP, _STATUS, _SETPOINT, _TELEMETRY), "fcc": (_MOCAP, _COMMAND),
+             "fcu": ()}
+
 
 class TransportError(ValueError):
     """A Zenoh endpoint or configuration that learnfly does not allow."""
+
+
+def _is_loopback(host: str) -> bool:
+    """Whether ``host`` (an endpoint's host part) is a loopback address: parsed, so that
+    ``127.evil.example`` is not taken for one; ``localhost`` is the only name allowed."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
 
 
 def check_endpoint(endpoint: str, allow_remote: bool = False) -> str:
@@ -34,16 +68,37 @@ def check_endpoint(endpoint: str, allow_remote: bool = False) -> str:
     if host in ("0.0.0.0", "[::]", "::"):
         raise TransportError(f"Zenoh endpoint {endpoint!r}: wildcard addresses are not "
                              "allowed; name the interface (127.0.0.1 on one machine)")
-    loopback = host in ("127.0.0.1", "localhost", "[::1]") or host.startswith("127.")
-    if not loopback and not allow_remote:
+    if not _is_loopback(host) and not allow_remote:
         raise TransportError(f"Zenoh endpoint {endpoint!r} is not on loopback; pass "
                              "allow_remote (a router set-up) to use it")
     return endpoint
 
 
+def access_control() -> dict:
+    """The hub's ``access_control`` config: default deny; per role, ingress puts on what it
+    publishes and subscriptions to what it reads, egress puts of what it reads and the
+    subscriber declarations its publishers match."""
+    rules, policies = [], []
+    for role in ROLES:
+        pub, sub = PUBLISH[role], SUBSCRIBE[role]
+        ids = []
+        for name, messages, flow, keys in (("put-in", "put", "ingress", pub),
+                                           ("sub-in", "declare_subscriber", "ingress", sub),
+                                           ("put-out", "put", "egress", sub),
+                                           ("sub-out", "declare_subscriber", "egress", pub)):
+            if keys:
+                ids.append(f"{role}-{name}")
+                rules.append({"id": ids[-1], "permission": "allow", "messages": [messages],
+                              "flows": [flow], "key_exprs": list(keys)})
+        policies.append({"id": f"{role}-policy", "rules": ids, "subjects": [role]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules,
+            "subjects": [{"id": r, "usernames": [r]} for r in ROLES], "policies": policies}
+
+
 def session_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
                    allow_remote: bool = False, connect_timeout_ms: int | None = None,
-                   mode: str | None = None) -> dict:
+                   mode: str | None = None, secret: ArenaSecret | None = None,
+                   role: str | None = None, dictionary_file: str | None = None) -> dict:
     """The JSON config of a learnfly Zenoh session (a plain dict, for logs and tests).
 
     ``mode`` defaults to ``"peer"`` for a session that listens and ``"client"`` for one that
@@ -52,6 +107,11 @@ def session_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
     by the session they connect to. So the arena is a star: the hub (``gcs mocap``)
     listens, every other process connects as a client, and messages between any two go
     through the hub. ``"router"`` is accepted too.
+
+    With ``secret``: a session that connects authenticates as ``role`` (one of
+    :data:`learnfly.arena_secret.ROLES`); one that listens checks its clients against
+    ``dictionary_file`` (``user:password`` lines, written by :func:`open_session`) and
+    applies :func:`access_control`.
     """
     if mode is None:
         mode = "peer" if listen else "client"
@@ -67,26 +127,60 @@ def session_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
     }
     if connect_timeout_ms is not None:
         cfg["connect"]["timeout_ms"] = connect_timeout_ms
+    if secret is not None:
+        usrpwd: dict = {}
+        if connect:
+            if role not in ROLES:
+                raise TransportError(f"arena role {role!r}: a session that connects to an "
+                                     f"authenticated hub is one of {', '.join(ROLES)}")
+            usrpwd |= {"user": role, "password": secret.password(role)}
+        if listen:
+            if dictionary_file is None:
+                raise TransportError("an authenticated hub needs its dictionary file")
+            usrpwd["dictionary_file"] = dictionary_file
+            cfg["access_control"] = access_control()
+        cfg["transport"] = {"auth": {"usrpwd": usrpwd}}
     return cfg
 
 
+def redacted(cfg: dict) -> str:
+    """``cfg`` as JSON without the password (for error messages and logs)."""
+    text = json.dumps(cfg)
+    pwd = cfg.get("transport", {}).get("auth", {}).get("usrpwd", {}).get("password")
+    return text.replace(pwd, "***") if pwd else text
+
+
 def open_session(listen: Sequence[str] = (), connect: Sequence[str] = (),
-                 allow_remote: bool = False, mode: str | None = None, wait: float = 15.0):
+                 allow_remote: bool = False, mode: str | None = None, wait: float = 15.0,
+                 secret: ArenaSecret | None = None, role: str | None = None):
     """Open a Zenoh session with :func:`session_config` (imports zenoh lazily).
 
     A client waits up to ``wait`` wall seconds for the session it connects to (processes
-    started together come up in any order), then fails with a message naming it.
+    started together come up in any order), then fails with a message naming it. With
+    ``secret`` it authenticates as ``role``; a hub writes its dictionary to a private
+    temporary file that is removed once the session is open.
     """
     import zenoh
 
-    cfg = session_config(listen, connect, allow_remote, mode=mode)
-    deadline = time.monotonic() + (wait if cfg["mode"] == "client" else 0.0)
-    while True:
-        try:
-            return zenoh.open(zenoh.Config.from_json5(json.dumps(cfg)))
-        except Exception as exc:  # zenoh raises its own ZError
-            if time.monotonic() >= deadline:
-                raise TransportError(f"cannot open the Zenoh session {json.dumps(cfg)}: {exc}"
-                                     f" (is the arena hub, gcs mocap, listening there?)"
-                                     ) from exc
-            time.sleep(0.2)
+    dictionary = None
+    if secret is not None and listen:
+        fd, dictionary = tempfile.mkstemp(prefix="learnfly-arena-", suffix=".dict")
+        with os.fdopen(fd, "w") as f:
+            f.write("".join(f"{r}:{secret.password(r)}\n" for r in ROLES))
+    try:
+        cfg = session_config(listen, connect, allow_remote, mode=mode, secret=secret,
+                             role=role, dictionary_file=dictionary)
+        deadline = time.monotonic() + (wait if cfg["mode"] == "client" else 0.0)
+        while True:
+            try:
+                return zenoh.open(zenoh.Config.from_json5(json.dumps(cfg)))
+            except Exception as exc:  # zenoh raises its own ZError
+                if time.monotonic() >= deadline:
+                    hint = " (is the arena hub, gcs mocap, listening there?" + \
+                        (" with the same arena secret?)" if secret is not None else ")")
+                    raise TransportError(f"cannot open the Zenoh session {redacted(cfg)}: "
+                                         f"{exc}{hint}") from exc
+                time.sleep(0.2)
+    finally:
+        if dictionary is not None:
+            os.unlink(dictionary)
