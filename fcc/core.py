@@ -30,6 +30,7 @@ from learnfly import commands as cmds
 from learnfly.commands import ARENA_MARGIN, Command, CommandError
 from learnfly.config import Section, load_yaml
 from learnfly.intake import DROPS, Drops
+from learnfly.pose_guard import PoseGuard, Source
 from learnfly.records import SetpointRecord
 
 
@@ -115,6 +116,7 @@ class FccCore:
         self.events: deque[str] = deque(maxlen=256)
         self.sent: deque[SetpointRecord] = deque(maxlen=4096)  # the applied set-points
         self._latest_pose: tuple[float, np.ndarray, np.ndarray] | None = None
+        self.pose_guard = PoseGuard(config.body)  # spoofing detection (issue 15, item 3)
         self._last_vision_sent = -math.inf
         self._last_vision_capture = -math.inf
         self._next_setpoint = -math.inf
@@ -125,7 +127,23 @@ class FccCore:
 
     # ---- inputs ---------------------------------------------------------------------
     def on_mocap(self, t: float, capture_time: float, position: np.ndarray,
-                 quaternion: np.ndarray, valid: bool = True) -> None:
+                 quaternion: np.ndarray, valid: bool = True, source: Source = None,
+                 sn: int | None = None) -> None:
+        """A decoded pose of this body; one that :class:`learnfly.pose_guard.PoseGuard`
+        flags (a second publisher, a jump) is not forwarded, nor any until the stream is
+        consistent again: the FCU coasts and fails safe as for a dropout."""
+        was = self.pose_guard.suspect
+        use, why = self.pose_guard.check(capture_time, position, valid, source, sn)
+        if why is not None:
+            self._last_vision_capture = -math.inf  # an absurd capture time blocks nothing
+        if why is not None and not was:
+            self.events.append(f"{t:.2f} mocap of {self.config.body} suspect ({why}): "
+                               f"{self.pose_guard.last_reason}; not forwarding it")
+        if was and not self.pose_guard.suspect:
+            self.events.append(f"{t:.2f} mocap of {self.config.body} consistent again: "
+                               "forwarding it")
+        if not use:
+            return
         if valid and np.all(np.isfinite(position)) and np.all(np.isfinite(quaternion)):
             self._latest_pose = (capture_time, np.asarray(position, float),
                                  np.asarray(quaternion, float))
@@ -316,5 +334,6 @@ class FccCore:
             "last_setpoint": None if last is None else list(last.position),
             "rejected_commands": self.rejected_commands,
             "dropped": self.drops.snapshot(),
+            "pose_guard": self.pose_guard.status(),
             **self.controller.status(),
         }

@@ -41,6 +41,7 @@ from learnfly.arena_secret import ArenaSecretError, add_secret_option, resolve
 from learnfly.clock import SimClock
 from learnfly.commands import CommandError
 from learnfly.payloads import PayloadError
+from learnfly.pose_guard import source_of
 from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
@@ -60,7 +61,7 @@ class FccProcess:
                                       if args.arena else None,
                                       model=VehicleModel.load(args.model or args.vehicle,
                                                               args.profile)))
-        self.clock = SimClock(args.speed)
+        self.clock = SimClock(args.speed, confirm=3)  # no single first frame sets it
         self.secret = resolve(args.secret)
         self.inbox: queue.Queue = queue.Queue()
         self.stop = threading.Event()
@@ -72,7 +73,7 @@ class FccProcess:
         if m is None:
             return
         self.clock.observe(m["capture_time"])
-        self.inbox.put(("mocap", m))
+        self.inbox.put(("mocap", (m, *source_of(sample))))
 
     def _on_command(self, sample) -> None:
         got = cmds.receive(sample, log, now=self.clock.window_refs)  # counted in status "dropped"
@@ -171,8 +172,9 @@ class FccProcess:
             except queue.Empty:
                 return
             if kind == "mocap":
+                m, source, sn = m
                 self.core.on_mocap(t, m["capture_time"], np.array(m["position"]),
-                                   np.array(m["quaternion"]), bool(m["valid"]))
+                                   np.array(m["quaternion"]), bool(m["valid"]), source, sn)
             else:
                 t_sent, cmd = m
                 try:

@@ -24,11 +24,13 @@ from gcs.mocap import MocapEmulator, TruthSample
 from learnfly import keys
 from learnfly import messages as msg
 from learnfly.arena_secret import ArenaSecretError, add_secret_option, resolve
+from learnfly.clock import SimClock
 from learnfly.config import ConfigError
 from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
 log = logging.getLogger("mocap")
+TRUTH_MAX_SPEED = 50.0  # sim time / wall time the truth window allows (the runs use <= 10)
 
 
 class MocapNode:
@@ -45,6 +47,9 @@ class MocapNode:
         self.vehicle_of = bodies
         self.published = 0
         self.truth_wall = time.monotonic()  # wall time of the newest truth sample
+        # truth stamps are judged against a clock (issue 15): no speed option here, so the
+        # horizon allows up to TRUTH_MAX_SPEED x wall time; none but agreeing stamps start it
+        self.clock = SimClock(TRUTH_MAX_SPEED, confirm=3)
         self._lock = threading.Lock()
 
     def start(self) -> MocapNode:
@@ -60,12 +65,22 @@ class MocapNode:
     def _handler(self, body: str):
         emu = self.emulators[body]
         pub = self.pubs[body]
+        sn = iter(range(1 << 62))  # the source info the FCC's pose guard checks (issue 15)
+        try:
+            import zenoh
+
+            pub_id = pub.id
+            info = lambda: zenoh.SourceInfo(pub_id, next(sn))  # noqa: E731
+        except Exception:  # noqa: BLE001 - an unstable Zenoh API: poses without source info
+            info = lambda: None  # noqa: E731
 
         def on_truth(sample) -> None:
-            m = msg.receive(sample, msg.decode_truth, f"truth ({body})", log)
+            m = msg.receive(sample, msg.decode_truth, f"truth ({body})", log,
+                            now=self.clock.window_refs)
             if m is None:
                 return
             t = m["t"]
+            self.clock.observe(t)
             self.truth_wall = time.monotonic()
             with self._lock:
                 emu.on_truth(body, TruthSample(t, np.array(m["position"]),
@@ -73,7 +88,7 @@ class MocapNode:
                 frames = emu.poll(t)
             for f in frames:
                 pub.put(msg.encode_mocap(f.capture_time, f.position, f.quaternion,
-                                         f.tracking_valid))
+                                         f.tracking_valid), source_info=info())
                 self.published += 1
         return on_truth
 

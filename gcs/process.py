@@ -25,6 +25,8 @@ from learnfly import keys
 from learnfly import messages as msg
 from learnfly.arena_secret import resolve
 from learnfly.clock import SimClock
+from learnfly.intake import DROPS
+from learnfly.pose_guard import PoseGuard, source_of
 from learnfly.records import RecordError, SetpointRecord
 from learnfly.transport import DEFAULT_ENDPOINT, open_session
 
@@ -53,7 +55,8 @@ class GcsNode:
         self.body = body or next((b for b, v in arena.bodies.items() if v == vehicle), vehicle)
         self.speed = speed
         self.connect = connect or [DEFAULT_ENDPOINT]
-        self.clock = SimClock(speed)
+        self.clock = SimClock(speed, confirm=3)  # no single first frame sets it
+        self.pose_guard = PoseGuard(self.body, warmup=0.5)  # foreign frames never logged
         self.log = flightlog
         self.frames: deque = deque(maxlen=200_000)
         self.status: dict = {}
@@ -127,6 +130,13 @@ class GcsNode:
         f = MocapPose(self.body, m["capture_time"], np.array(m["position"]),
                       np.array(m["quaternion"]), bool(m["valid"]))
         with self._lock:
+            use, why = self.pose_guard.check(f.capture_time, f.position, f.tracking_valid,
+                                             *source_of(sample))
+            if not use:  # issue 15: a spoofed or unconfirmed frame is no measurement
+                if why is not None or self.pose_guard.suspect:
+                    DROPS.drop(keys.mocap_key(self.body), "spoof", why or "stream not yet "
+                               f"consistent again ({self.pose_guard.last_reason})", log)
+                return
             self.frames.append(f)
             if self.log is not None:
                 t_now = self.clock.now()

@@ -51,3 +51,23 @@ def test_window_refs_judge_the_past_by_the_newest_stamp_and_the_future_by_the_ho
     # the capped clock (now(): at most 50 ms of extrapolation) would have called the honest
     # frame "from the future": 12.0 > 10.1 + 1 s
     assert c.now() < 11.0
+
+
+def test_no_single_first_stamp_sets_the_clock(monkeypatch):
+    """issue 15: one absurd first frame (t = 1e6 s) is outvoted by the honest stamps."""
+    from learnfly import clock as clock_mod
+
+    wall = [50.0]
+    monkeypatch.setattr(clock_mod.time, "monotonic", lambda: wall[0])
+    c = clock_mod.SimClock(speed=2.0, confirm=3)
+    c.observe(1.0e6)
+    assert not c.started
+    for k in range(3):
+        wall[0] += 0.01
+        c.observe(10.0 + 0.02 * k)
+    assert c.started and abs(c.now() - 10.04) < 1e-9
+    c2 = clock_mod.SimClock(speed=1.0, confirm=3)
+    for t in (5.0, 900.0, 5.01, 7000.0):
+        wall[0] += 0.01
+        c2.observe(t)
+    assert not c2.started  # two honest stamps, two absurd ones: nothing agrees three times
