@@ -56,7 +56,7 @@ class GcsNode:
         self.speed = speed
         self.connect = connect or [DEFAULT_ENDPOINT]
         self.clock = SimClock(speed, confirm=3)  # no single first frame sets it
-        self.pose_guard = PoseGuard(self.body, warmup=0.5)  # foreign frames never logged
+        self.pose_guard = PoseGuard(self.body, warmup=0.5, strict=False)  # no foreign frames
         self.log = flightlog
         self.frames: deque = deque(maxlen=200_000)
         self.status: dict = {}
@@ -133,9 +133,9 @@ class GcsNode:
             use, why = self.pose_guard.check(f.capture_time, f.position, f.tracking_valid,
                                              *source_of(sample))
             if not use:  # issue 15: a spoofed or unconfirmed frame is no measurement
-                if why is not None or self.pose_guard.suspect:
-                    DROPS.drop(keys.mocap_key(self.body), "spoof", why or "stream not yet "
-                               f"consistent again ({self.pose_guard.last_reason})", log)
+                if why is not None:
+                    DROPS.drop(keys.mocap_key(self.body), "spoof",
+                               f"{why}: {self.pose_guard.last_reason}", log)
                 return
             self.frames.append(f)
             if self.log is not None:

@@ -47,6 +47,7 @@ class PoseGuard:
     margin: float = 0.05  # m: mocap noise and a lost frame or two
     recover: float = 0.5  # s of capture time of consistent frames before passing on again
     warmup: float = 0.0  # s of capture time at the start of a stream that pass nothing
+    strict: bool = True  # False (the GCS): a suspect stream's unflagged frames still pass
     source: Source = None
     established: bool = False
     flags: dict[str, int] = field(default_factory=dict)
@@ -57,13 +58,14 @@ class PoseGuard:
     _p: tuple[float, float, float] | None = None  # position of the newest valid frame
     _tp: float = -math.inf  # its capture time
     _clear_at: float = -math.inf  # capture time from which frames pass again
+    _warm_until: float = -math.inf
 
     def check(self, capture_time: float, position: Sequence[float], valid: bool,
               source: Source = None, sn: int | None = None) -> tuple[bool, str | None]:
         """``(use it, what was flagged or None)`` for one decoded frame."""
         if not self.established:  # the first frame: nothing passes for `warmup` s
             self.source, self.established = source, True
-            self._clear_at = capture_time + self.warmup
+            self._clear_at = self._warm_until = capture_time + self.warmup
         elif source != self.source:
             if capture_time - self._t > self.recover:  # the old source fell silent: adopt
                 old, self.source, self._sn = self.source, source, None
@@ -92,6 +94,8 @@ class PoseGuard:
             return self._flag(capture_time, *why)
         if self.suspect and capture_time >= self._clear_at:
             self.suspect = False
+        if not self.strict:
+            return capture_time >= self._warm_until, None
         return not self.suspect and capture_time >= self._clear_at, None
 
     def _flag(self, capture_time: float | None, reason: str, detail: str) -> tuple[bool, str]:

@@ -56,3 +56,11 @@ def test_restarted_source_is_adopted_after_silence():
     assert g.check(3.0, (0.0, 0.0, -2.0), True, B, 0) == (False, "source")
     ok = _stream(g, 3.01, 100, src=B, sn0=1)
     assert not any(ok[:48]) and all(ok[52:]) and g.source == B
+
+
+def test_lenient_guard_drops_only_the_flagged_frames():
+    """The GCS's guard: the foreign frame is dropped, the honest ones around it are kept."""
+    g = PoseGuard("antx", strict=False)
+    assert all(_stream(g, 1.0, 100))
+    assert g.check(1.995, (1.0, 0.0, -2.0), True, B, 0) == (False, "source")
+    assert all(_stream(g, 2.0, 100, sn0=100))
