@@ -21,10 +21,11 @@ from typing import Any
 
 import numpy as np
 from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.stream_reader import StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from gcs.flightlog import schemas as sch
+from gcs.flightlog.chunks import records as chunk_records
 from learnfly.records import IterationRecord, RecordError
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -247,7 +248,7 @@ def read_log(path: str | Path, topics: set[str] | None = None) -> LogData:
         try:
             for rec in StreamReader(f, emit_chunks=True).records:
                 if isinstance(rec, Chunk):
-                    inner = breakup_chunk(rec, validate_crc=True)  # raises on a cut chunk
+                    inner = chunk_records(rec)  # raises on a cut chunk or a bomb (issue 15)
                     chunks.append((rec.uncompressed_size,
                                    sum(isinstance(x, Message) for x in inner)))
                     for r in inner:

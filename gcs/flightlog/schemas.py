@@ -166,6 +166,12 @@ STATUS = _obj("learnfly.FccStatus", {
         "type": "object", "additionalProperties": {"type": "integer", "minimum": 0}},
         "description": "input messages dropped so far, per Zenoh key and reason "
                        "(learnfly.intake)"},
+    "pose_guard": {"type": "object", "properties": {
+        "suspect": {"type": "boolean"},
+        "flags": {"type": "object", "additionalProperties": {"type": "integer", "minimum": 0}},
+        "last": {"type": "string"}}, "additionalProperties": False,
+        "description": "spoofing detection on the body's mocap stream (learnfly.pose_guard):"
+                       " suspect (poses not forwarded), flags per reason, the last one"},
     "controller": {"type": "string", "enum": CONTROLLERS,
                    "description": "position controller (fcc/controllers.py)"},
     "internals": {"type": "object", "additionalProperties": True,
