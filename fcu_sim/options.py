@@ -143,6 +143,13 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         v = getattr(args, opt)
         if v is not None and not 1 <= v <= 65535:
             parser.error(f"--{opt.replace('_', '-')} {v}: must be a UDP port in 1-65535")
+    if args.secret is not None:
+        from learnfly.arena_secret import ArenaSecretError, load
+
+        try:
+            load(args.secret)
+        except ArenaSecretError as exc:
+            parser.error(str(exc))
     return args
 
 

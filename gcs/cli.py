@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 
 log = logging.getLogger("gcs")
@@ -30,6 +31,10 @@ def _link(args: argparse.Namespace, default: str = "attach"):
 
     kind = "spawn" if getattr(args, "spawn", False) else \
         "inprocess" if getattr(args, "inprocess", False) else default
+    if getattr(args, "secret", None):  # the arena secret (issue 15): the GCS node and a
+        from learnfly.arena_secret import ENV  # spawned arena read it from the environment
+
+        os.environ[ENV] = args.secret
     return LinkOptions(kind=kind, speed=getattr(args, "speed", 1.0),
                        instance=getattr(args, "instance", 0),
                        zenoh_port=getattr(args, "zenoh_port", 7447),
@@ -108,6 +113,9 @@ def _link_arguments(p: argparse.ArgumentParser, inprocess_help: str) -> None:
                         "the FCC listens; default 14540 + instance)")
     p.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                    help="extra fcu-sim argument with --spawn, e.g. --fcu-arg=--gcs-port=14551")
+    p.add_argument("--secret", default=None, metavar="FILE",
+                   help="the arena secret file (default $LEARNFLY_ARENA_SECRET; --spawn "
+                        "without either writes a fresh one into the run directory)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -134,6 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the MAVLink API link's UDP port (default 14540 + instance)")
     up.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                     help="extra fcu-sim argument, e.g. --fcu-arg=--param=MPC_XY_P=1.2")
+    up.add_argument("--secret", default=None, metavar="FILE",
+                    help="the arena secret file (default: $LEARNFLY_ARENA_SECRET, else a "
+                         "fresh one in the run directory)")
     up.set_defaults(fn=_up)
     mocap = sub.add_parser("mocap", help="run the arena's mocap system and Zenoh hub",
                            add_help=False)
