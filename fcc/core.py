@@ -119,6 +119,7 @@ class FccCore:
         self.pose_guard = PoseGuard(config.body)  # spoofing detection (issue 15, item 3)
         self._last_vision_sent = -math.inf
         self._last_vision_capture = -math.inf
+        self._pose_fresh = False  # _latest_pose not forwarded yet
         self._next_setpoint = -math.inf
         self._pending: list[Action] = []
         self.rejected_commands = 0
@@ -134,8 +135,9 @@ class FccCore:
         consistent again: the FCU coasts and fails safe as for a dropout."""
         was = self.pose_guard.suspect
         use, why = self.pose_guard.check(capture_time, position, valid, source, sn)
-        if why is not None:
-            self._last_vision_capture = -math.inf  # an absurd capture time blocks nothing
+        if why is not None:  # an absurd capture time forwarded before blocks nothing after
+            self._last_vision_capture = -math.inf
+            self._pose_fresh = False  # and the last good pose is not sent again
         if why is not None and not was:
             self.events.append(f"{t:.2f} mocap of {self.config.body} suspect ({why}): "
                                f"{self.pose_guard.last_reason}; not forwarding it")
@@ -147,6 +149,7 @@ class FccCore:
         if valid and np.all(np.isfinite(position)) and np.all(np.isfinite(quaternion)):
             self._latest_pose = (capture_time, np.asarray(position, float),
                                  np.asarray(quaternion, float))
+            self._pose_fresh = True
 
     def on_fcu(self, t: float, digest: FcuDigest) -> None:
         self.fcu = digest
@@ -246,12 +249,14 @@ class FccCore:
         self._watch_gcs(t, actions)
         # vision forwarding: each new frame once, at most vision_rate_hz (a stale pose is
         # never repeated: without frames the FCU must notice the loss and coast)
-        if self._latest_pose is not None and self._latest_pose[0] > self._last_vision_capture \
+        if self._latest_pose is not None and self._pose_fresh and \
+                self._latest_pose[0] > self._last_vision_capture \
                 and t - self._last_vision_sent >= 1.0 / self.config.vision_rate_hz - 1e-9:
             tc, p, q = self._latest_pose
             actions.append(act.VisionPose(tc, p, q))
             self._last_vision_sent = t
             self._last_vision_capture = tc
+            self._pose_fresh = False
         # set-point streaming
         streaming = self.state in ("hold", "goto", "table", "gcs_lost_hold")
         if streaming and self.controller.high_rate:
