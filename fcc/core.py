@@ -134,7 +134,7 @@ class FccCore:
         flags (a second publisher, a jump) is not forwarded, nor any until the stream is
         consistent again: the FCU coasts and fails safe as for a dropout."""
         was = self.pose_guard.suspect
-        use, why = self.pose_guard.check(capture_time, position, valid, source, sn)
+        use, why = self.pose_guard.check(capture_time, position, valid, source, sn, now=t)
         if why is not None:  # an absurd capture time forwarded before blocks nothing after
             self._last_vision_capture = -math.inf
             self._pose_fresh = False  # and the last good pose is not sent again

@@ -131,7 +131,7 @@ class GcsNode:
                       np.array(m["quaternion"]), bool(m["valid"]))
         with self._lock:
             use, why = self.pose_guard.check(f.capture_time, f.position, f.tracking_valid,
-                                             *source_of(sample))
+                                             *source_of(sample), now=self.clock.now())
             if not use:  # issue 15: a spoofed or unconfirmed frame is no measurement
                 if why is not None:
                     DROPS.drop(keys.mocap_key(self.body), "spoof",

@@ -12,7 +12,7 @@ seconds of capture time (and none in the first ``warmup`` s of a stream, so that
 absurd first frame cannot pass; a later honest frame flags it as a rewind or a jump). The
 FCU coasts meanwhile and fails safe as for a dropout. Frames of a foreign source are never
 passed on. The established source may change only after it has been silent for ``recover``
-(a restarted mocap process), and that change is flagged too.
+of the receiver's time (a restarted mocap process), and that change is flagged too.
 """
 
 from __future__ import annotations
@@ -59,17 +59,22 @@ class PoseGuard:
     _tp: float = -math.inf  # its capture time
     _clear_at: float = -math.inf  # capture time from which frames pass again
     _warm_until: float = -math.inf
+    _seen: float = -math.inf  # receiver time of the newest frame of the source
 
     def check(self, capture_time: float, position: Sequence[float], valid: bool,
-              source: Source = None, sn: int | None = None) -> tuple[bool, str | None]:
-        """``(use it, what was flagged or None)`` for one decoded frame."""
+              source: Source = None, sn: int | None = None,
+              now: float | None = None) -> tuple[bool, str | None]:
+        """``(use it, what was flagged or None)`` for one decoded frame; ``now`` is the
+        receiver's sim time (the silence of the source is judged on it, never on a stamp
+        the newcomer chose; the capture time when not given)."""
+        now = capture_time if now is None or not math.isfinite(now) else now
         if not self.established:  # the first frame: nothing passes for `warmup` s
             self.source, self.established = source, True
             self._clear_at = self._warm_until = capture_time + self.warmup
         elif source != self.source:
-            if capture_time - self._t > self.recover:  # the old source fell silent: adopt
+            if now - self._seen > self.recover:  # the old source fell silent: adopt
                 old, self.source, self._sn = self.source, source, None
-                self._t, self._p = -math.inf, None
+                self._t, self._p, self._seen = -math.inf, None, now
                 return self._flag(capture_time, "source",
                                   f"new mocap source {source} after {old} fell silent")
             return self._flag(None, "source", f"a second publisher {source} on {self.body}'s "
@@ -87,7 +92,7 @@ class PoseGuard:
                                f"(at most {allowed:.3f} m)")
         # the reference is always the newest frame of the source: one outlier is one flag,
         # and the honest stream that follows it is consistent again after `recover`
-        self._sn, self._t = sn, capture_time
+        self._sn, self._t, self._seen = sn, capture_time, now
         if valid:
             self._p, self._tp = tuple(float(v) for v in position), capture_time
         if why is not None:

@@ -17,11 +17,12 @@ CMD, STATUS, TRUTH, POSE = ("learnfly/fcc/antx/command", "learnfly/fcc/antx/stat
 
 
 def test_loopback_is_parsed_not_prefixed():
-    for ok in ("tcp/127.0.0.1:7447", "tcp/127.3.4.5:7447", "tcp/[::1]:7447",
-               "tcp/localhost:7447"):
+    port = zenoh_endpoint().rsplit(":", 1)[1]  # nothing is opened: any port would do
+    for host in ("127.0.0.1", "127.3.4.5", "[::1]", "localhost"):
+        ok = f"tcp/{host}:{port}"
         assert check_endpoint(ok) == ok
-    for bad in ("tcp/127.evil.example:7447", "tcp/127.0.0.1.nip.io:7447",
-                "tcp/10.0.0.1:7447", "tcp/localhost.example:7447"):
+    for host in ("127.evil.example", "127.0.0.1.nip.io", "10.0.0.1", "localhost.example"):
+        bad = f"tcp/{host}:{port}"
         with pytest.raises(TransportError, match="not on loopback"):
             check_endpoint(bad)
 
@@ -49,12 +50,13 @@ def test_secret_file_rules(tmp_path):
 
 def test_config_never_shows_the_password(tmp_path):
     s = arena_secret.generate(tmp_path / "arena.secret")
-    cfg = session_config(connect=["tcp/127.0.0.1:7447"], secret=s, role="fcc")
+    ep = zenoh_endpoint()
+    cfg = session_config(connect=[ep], secret=s, role="fcc")
     assert cfg["transport"]["auth"]["usrpwd"] == {"user": "fcc", "password": s.password("fcc")}
     from learnfly.transport import redacted
     assert s.password("fcc") not in redacted(cfg)
     with pytest.raises(TransportError, match="role"):
-        session_config(connect=["tcp/127.0.0.1:7447"], secret=s, role=None)
+        session_config(connect=[ep], secret=s, role=None)
 
 
 @pytest.mark.timeout(60)

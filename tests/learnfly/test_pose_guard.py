@@ -64,3 +64,14 @@ def test_lenient_guard_drops_only_the_flagged_frames():
     assert all(_stream(g, 1.0, 100))
     assert g.check(1.995, (1.0, 0.0, -2.0), True, B, 0) == (False, "source")
     assert all(_stream(g, 2.0, 100, sn0=100))
+
+
+def test_a_newcomer_with_a_future_stamp_is_not_adopted():
+    """The silence of the source is judged on the receiver's time, not on the newcomer's
+    stamp: a spoofer stamping 0.9 s ahead does not take the stream over."""
+    g = PoseGuard("antx", recover=0.5)
+    _stream(g, 1.0, 100)
+    assert g.check(2.9, (1.0, 0.0, -2.0), True, B, 0, now=2.0) == (False, "source")
+    assert g.source == A
+    assert g.check(3.0, (0.0, 0.0, -2.0), True, B, 1, now=2.6) == (False, "source")
+    assert g.source == B  # A silent for 0.6 s of receiver time: adopted, and flagged
