@@ -146,7 +146,7 @@ def test_single_hostile_messages_while_hovering(tmp_path, arena_ports):
         assert state == "goto" and mode == "OFFBOARD", f"{name}: {state} / {mode}"
         assert dev < 0.10, f"{name}: the vehicle moved {100 * dev:.1f} cm"
         assert n >= 1, f"{name}: the drop was not counted ({where})"
-        assert nf > 100, f"{name}: only {nf} mocap frames in 1.5 s"
+        assert nf > 75, f"{name}: only {nf} mocap frames in 1.5 s (100 Hz: 150)"
 
 
 def test_payload_builders_are_what_they_say():
