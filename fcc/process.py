@@ -13,7 +13,9 @@ times and the FCU's own telemetry stamps (ATTITUDE / ATTITUDE_QUATERNION ``time_
 plus the wall time since, times ``--speed``. With both, a mocap dropout does not stop the
 clock, the set-point stream or the GCS watchdog.
 
-MAVSDK covers everything the FCC needs; pymavlink is not used.
+MAVSDK covers everything the FCC needs on wall time. With ``--lockstep`` the shell is
+:class:`fcc.lockstep_shell.LockstepFcc` instead: plain MAVLink (pymavlink) with the messages
+MAVSDK would send, one core step per fcu-sim tick (docs/contracts.md, "Lockstep").
 """
 
 from __future__ import annotations
@@ -83,6 +85,10 @@ class FccProcess:
 
     # ---- main -------------------------------------------------------------------------
     def run(self) -> int:
+        if self.args.lockstep:
+            from fcc.lockstep_shell import LockstepFcc
+
+            return LockstepFcc(self.core, self.args, self.stop).run()
         from mavsdk import ComponentType, Configuration, Mavsdk
         from mavsdk.plugins.telemetry import Telemetry
 
@@ -204,6 +210,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="arena file path (gcs/arenas/*.yaml): goto and table points outside "
                         "its flight volume, less a 0.2 m braking margin, are refused")
     p.add_argument("--speed", type=float, default=1.0, help="sim time / wall time of the run")
+    p.add_argument("--lockstep", action="store_true",
+                   help="lockstep with the arena (docs/contracts.md): plain MAVLink on the "
+                        "--fcu port instead of MAVSDK, one core step per fcu-sim tick")
     p.add_argument("--gcs-timeout", type=float, default=1.0,
                    help="s of sim time without GCS messages before holding")
     p.add_argument("--gcs-land-timeout", type=float, default=10.0,

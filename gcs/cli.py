@@ -1,8 +1,10 @@
 """``gcs`` -- the ground station's command line.
 
     gcs fly MISSION.yaml [--spawn | --inprocess] [--speed K] [--seed S] [--out DIR]
+            [--live [PORT]]                             # and a live Foxglove view
     gcs transfer MISSION.yaml [--inprocess | --spawn] [--speed K] [--seed S] [--out DIR]
-    gcs up --vehicle antx [--speed K] [--seed S]        # start the arena, fly by hand
+    gcs up --vehicle antx [--speed K] [--seed S] [--live [PORT]]  # the arena, by hand
+    gcs fleet FLEET.yaml [--seed S] [--out DIR]        # several vehicles at once, lockstep
     gcs mocap [--arena flyart] [--listen tcp/127.0.0.1:7447]   # the cameras + Zenoh hub
     gcs learn RUN.mcap                                  # redo the learning from the log
     gcs review RUN.mcap                                 # Table 9.4, plots, report.md
@@ -26,7 +28,7 @@ import sys
 log = logging.getLogger("gcs")
 
 
-def _link(args: argparse.Namespace, default: str = "attach"):
+def _link(args: argparse.Namespace, default: str = "attach", lockstep_default: bool = True):
     from gcs.links import LinkOptions
 
     kind = "spawn" if getattr(args, "spawn", False) else \
@@ -39,19 +41,38 @@ def _link(args: argparse.Namespace, default: str = "attach"):
                        instance=getattr(args, "instance", 0),
                        zenoh_port=getattr(args, "zenoh_port", 7447),
                        api_port=getattr(args, "api_port", None),
-                       fcu_extra=tuple(getattr(args, "fcu_arg", ())))
+                       fcu_extra=tuple(getattr(args, "fcu_arg", ())),
+                       lockstep=kind != "inprocess" and _lockstep(args, kind, lockstep_default))
+
+
+LOCKSTEP_BY_DEFAULT = ("spawn",)  # link kinds that run in lockstep unless --free-run
+
+
+def _lockstep(args: argparse.Namespace, kind: str, by_default: bool = True) -> bool:
+    if getattr(args, "lockstep", False):
+        return True
+    return by_default and kind in LOCKSTEP_BY_DEFAULT and not getattr(args, "free_run", False)
 
 
 def _fly(args: argparse.Namespace) -> int:
     from gcs import session
 
-    return session.fly(args.mission, _link(args), seed=args.seed, out=args.out)
+    return session.fly(args.mission, _link(args), seed=args.seed, out=args.out,
+                       live=args.live)
+
+
+def _fleet(args: argparse.Namespace) -> int:
+    from gcs.fleet import fly_fleet
+
+    return fly_fleet(args.mission, _link(args, "spawn"), seed=args.seed, out=args.out)
 
 
 def _up(args: argparse.Namespace) -> int:
     from gcs import session
 
-    return session.up(args.vehicle, args.profile, args.arena, _link(args, "spawn"), args.seed)
+    # by hand, QGroundControl and MAVProxy expect real time: free-running unless --lockstep
+    return session.up(args.vehicle, args.profile, args.arena,
+                      _link(args, "spawn", lockstep_default=False), args.seed, live=args.live)
 
 
 def _mocap(args: argparse.Namespace) -> int:
@@ -104,7 +125,10 @@ def _link_arguments(p: argparse.ArgumentParser, inprocess_help: str) -> None:
     mode.add_argument("--spawn", action="store_true",
                       help="start gcs mocap, fcu-sim and fcc (per phase) and fly over Zenoh")
     mode.add_argument("--inprocess", action="store_true", help=inprocess_help)
-    p.add_argument("--speed", type=float, default=1.0, help="sim time / wall time")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="sim time / wall time when free-running (lockstep runs as fast as "
+                        "the CPUs allow)")
+    _clock_arguments(p)
     p.add_argument("--instance", type=int, default=0, help="fcu-sim instance (ports)")
     p.add_argument("--zenoh-port", type=int, default=7447,
                    help="the GCS listens on tcp/127.0.0.1:PORT; fcu-sim and fcc connect")
@@ -118,6 +142,32 @@ def _link_arguments(p: argparse.ArgumentParser, inprocess_help: str) -> None:
                         "without either writes a fresh one into the run directory)")
 
 
+def _clock_arguments(p: argparse.ArgumentParser) -> None:
+    clock = p.add_mutually_exclusive_group()
+    clock.add_argument("--lockstep", action="store_true",
+                       help="one sim clock for the arena's processes (the default with "
+                            "--spawn): results do not depend on the host's load")
+    clock.add_argument("--free-run", action="store_true",
+                       help="processes on their own wall clocks at --speed (by hand with "
+                            "QGroundControl or MAVProxy); trial health marks what load spoils")
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a TCP port (0..65535; 0 = any)")
+    return port
+
+
+def _live_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--live", nargs="?", const=8765, default=None, type=_port, metavar="PORT",
+                   help="serve the log live to Foxglove over WebSocket on 127.0.0.1:PORT "
+                        "(default 8765; layout in layouts/learnfly.json)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="gcs", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -129,15 +179,19 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--seed", type=int, default=None, help="override the mission's seed")
     fly.add_argument("--out", default=None, help="run directory (default runs/<mission>-<time>)")
     _link_arguments(fly, "fly every core in this process (no transports)")
+    _live_argument(fly)
     fly.set_defaults(fn=_fly)
     up = sub.add_parser("up", help="start fcu-sim, fcc and the GCS node for manual flights")
-    up.add_argument("--vehicle", default="antx")
-    up.add_argument("--profile", default=None)
-    up.add_argument("--arena", default="flyart")
-    up.add_argument("--speed", type=float, default=1.0)
-    up.add_argument("--seed", type=int, default=0)
-    up.add_argument("--instance", type=int, default=0)
-    up.add_argument("--zenoh-port", type=int, default=7447)
+    up.add_argument("--vehicle", default="antx", help="vehicle file (learnfly/vehicles)")
+    up.add_argument("--profile", default=None, help="profile of the vehicle file")
+    up.add_argument("--arena", default="flyart", help="arena file (gcs/arenas) or path")
+    up.add_argument("--speed", type=float, default=1.0, help="sim time / wall time")
+    _clock_arguments(up)
+    up.add_argument("--seed", type=int, default=0, help="seed of every noise source")
+    up.add_argument("--instance", type=int, default=0, help="fcu-sim instance (ports, "
+                    "system id 1 + instance)")
+    up.add_argument("--zenoh-port", type=int, default=7447,
+                    help="the hub (gcs mocap) listens on tcp/127.0.0.1:PORT")
     up.add_argument("--api-port", type=int, default=None, metavar="PORT",
                     help="the MAVLink API link's UDP port (default 14540 + instance)")
     up.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
@@ -145,6 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--secret", default=None, metavar="FILE",
                     help="the arena secret file (default: $LEARNFLY_ARENA_SECRET, else a "
                          "fresh one in the run directory)")
+    _live_argument(up)
     up.set_defaults(fn=_up)
     mocap = sub.add_parser("mocap", help="run the arena's mocap system and Zenoh hub",
                            add_help=False)
@@ -163,6 +218,22 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--seed", type=int, default=None, help="override the mission's seed")
     _link_arguments(tr, "fly every phase in this process (the default)")
     tr.set_defaults(fn=_transfer)
+    fl = sub.add_parser("fleet", help="several vehicles learning at once in one lockstep "
+                        "arena (spawns every process)")
+    fl.add_argument("mission", help="fleet file, e.g. missions/fleet_antx_adam0.yaml")
+    fl.add_argument("--out", default=None, help="run directory (default runs/<mission>-<time>)")
+    fl.add_argument("--seed", type=int, default=None, help="override the fleet's seed (member "
+                    "i flies with seed + i)")
+    fl.add_argument("--instance", type=int, default=0, help="fcu-sim instance of the first "
+                    "vehicle (the others follow: ports and system ids)")
+    fl.add_argument("--zenoh-port", type=int, default=7447,
+                    help="the hub (gcs mocap) listens on tcp/127.0.0.1:PORT")
+    fl.add_argument("--api-port", type=int, default=None, metavar="PORT",
+                    help="the first vehicle's MAVLink API port (the others: PORT + i; default "
+                         "14540 + instance)")
+    fl.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
+                    help="extra fcu-sim argument for every vehicle")
+    fl.set_defaults(fn=_fleet)
     return p
 
 

@@ -50,6 +50,10 @@ class Launcher:
     fcu_extra: list[str] = field(default_factory=list)
     api_port: int | None = None  # the FCC listens, fcu-sim sends (default 14540 + instance)
     arena: str = "flyart"
+    lockstep: bool = False  # every child on the arena's lockstep clock
+    start_at: tuple[float, float] = (0.0, 0.0)  # where the vehicle stands at t = 0
+    mocap: bool = True  # start gcs mocap (a fleet starts it once, for every vehicle)
+    tracked: list[str] = field(default_factory=list)  # the mocap's vehicles (default: ours)
     secret: Path | None = None  # the arena secret file (issue 15): each child gets --secret
     children: list[Spawned] = field(default_factory=list)
     dead: Spawned | None = None  # the first child found dead by the watcher
@@ -74,22 +78,28 @@ class Launcher:
             (["--secret", str(self.secret)] if self.secret is not None else [])
 
     def start(self) -> Launcher:
-        self._spawn("mocap", ["gcs.mocap_process", "--arena", self.arena, "--listen",
-                              self.zenoh, "--vehicle", self.vehicle, "--seed",
-                              str(self.seed + 1), *self._parent])
+        ls = ["--lockstep"] if self.lockstep else []
+        if self.mocap:
+            tracked = [a for v in self.tracked or [self.vehicle] for a in ("--vehicle", v)]
+            self._spawn("mocap", ["gcs.mocap_process", "--arena", self.arena, "--listen",
+                                  self.zenoh, *tracked, "--seed", str(self.seed + 1), *ls,
+                                  *self._parent])
         api = self.api_port if self.api_port is not None else 14540 + self.instance
+        geo = load_arena(self.arena)  # fcu-sim's geodetic origin: the arena file's
         fcu = ["fcu_sim", "--vehicle", self.vehicle, "--instance", str(self.instance),
                "--api-port", str(api),
                "--speed", f"{self.speed:g}", "--seed", str(self.seed), "--vision", "mavlink",
                "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle",
-               "--name", self.vehicle, *self._parent, *self.fcu_extra]
+               "--name", self.vehicle, f"--start={self.start_at[0]:g},{self.start_at[1]:g}",
+               f"--origin={geo.lat_deg!r},{geo.lon_deg!r},{geo.alt_m!r}",
+               *ls, *self._parent, *self.fcu_extra]
         if self.profile:
             fcu += ["--profile", self.profile]
         self._spawn("fcu_sim", fcu)
         self._spawn("fcc", ["fcc.process", "--vehicle", self.vehicle, "--fcu",
                             f"udpin://127.0.0.1:{api}", "--zenoh-connect",
                             self.zenoh, "--speed", f"{self.speed:g}", "--arena",
-                            str(load_arena(self.arena).source), *self._parent])
+                            str(load_arena(self.arena).source), *ls, *self._parent])
         (self.run_dir / "pids.json").write_text(json.dumps(
             {c.name: c.proc.pid for c in self.children} | {"gcs": os.getpid()}))
         threading.Thread(target=self._watch, name="launcher-watch", daemon=True).start()

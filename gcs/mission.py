@@ -18,13 +18,16 @@ from typing import NamedTuple
 import numpy as np
 
 from gcs.arena import Arena, available_arenas, load_arena
-from gcs.learning.factory import ALGORITHMS
+from gcs.learning.factory import algorithms as learner_names
+from learnfly import plugins
 from learnfly.commands import MAX_TABLE_ROWS
 from learnfly.config import NAME_PATTERN, ConfigError, Section, load_yaml, raise_all, read_text
 from learnfly.trajectory import EightShape
 from learnfly.vehicle import available_vehicles, load_description
 
-CONTROLLERS = ("px4", "mrac", "mrac-hedging", "l1")
+# the built-in controllers and the plug-ins installed at import (learnfly.plugins); a
+# mission file is checked against the ones installed when it is loaded
+CONTROLLERS = plugins.controller_names()
 MODEL_SOURCES = ("thesis", "identified")
 BETWEEN = ("hover", "land")
 
@@ -93,6 +96,7 @@ class Mission:
     takeoff_altitude: float
     log_dir: str
     seed: int
+    start: tuple[float, float] = (0.0, 0.0)  # where the vehicle stands at t = 0 (N, E)
 
 
 def _trajectory(s: Section, base: Path) -> Trajectory:
@@ -157,13 +161,15 @@ def _is_number(text: str) -> bool:
 
 def parse_learning(ls: Section, iterations: int | None = None, algorithm: str | None = None,
                    model_sources: tuple[str, ...] = MODEL_SOURCES,
-                   algorithms: tuple[str, ...] = ALGORITHMS) -> Learning:
+                   algorithms: tuple[str, ...] | None = None) -> Learning:
     """The ``learning`` section (also used by the transfer mission's source and target).
 
     ``iterations`` given: the section has no ``iterations`` field (the caller knows it);
-    ``algorithm`` given: its default.
+    ``algorithm`` given: its default. ``algorithms``: the choices (default: every learner
+    installed, :func:`gcs.learning.factory.algorithms`).
     """
-    algorithm = ls.text("algorithm", algorithm if algorithm else ..., choices=algorithms)
+    algorithm = ls.text("algorithm", algorithm if algorithm else ...,
+                        choices=learner_names() if algorithms is None else algorithms)
     if iterations is None:
         iterations = ls.integer("iterations", 3, min=1, max=100)
     t_ilc = ls.number("t_ilc", 0.05, min=0.005, max=0.5)
@@ -286,10 +292,11 @@ def load_mission(path: str | Path) -> Mission:
             raise s.error("arena", f"could not be loaded: {exc}") from exc
     with s.collect():
         trajectory = _trajectory(s.section("trajectory"), path.parent)
-    controller = s.text("controller", "px4", choices=CONTROLLERS)
+    controller = s.text("controller", "px4", choices=plugins.controller_names())
     with s.collect():
         learning = parse_learning(s.section("learning"))
     between = s.text("between_iterations", "hover", choices=BETWEEN)
+    start = s.vector("start", 2, (0.0, 0.0))
     rf = parse_run_fields(s, trajectory.altitude if trajectory else 2.0)
     s.finish()
     if trajectory is not None and learning is not None:
@@ -298,7 +305,12 @@ def load_mission(path: str | Path) -> Mission:
     raise_all(s.source, errors)
     mission = Mission(name, str(path), vehicle, profile, arena, trajectory, controller,
                       learning, rf.settle_tolerance, rf.settle_hold, rf.settle_timeout, between,
-                      rf.speed_limit, rf.margin, rf.takeoff_altitude, rf.log_dir, rf.seed)
+                      rf.speed_limit, rf.margin, rf.takeoff_altitude, rf.log_dir, rf.seed,
+                      (float(start[0]), float(start[1])))
+    if arena is not None and not arena.contains((*start, -1.0), rf.margin):
+        raise ConfigError(s.source, "start", f"= {list(start)} is outside the arena "
+                          f"{arena.name!r} (north {list(arena.north)}, east {list(arena.east)}, "
+                          f"margin {rf.margin:g} m)")
     _check_safety(mission, s)
     return mission
 

@@ -13,7 +13,7 @@ import logging
 import math
 import threading
 import time
-from collections import deque
+from collections import Counter, deque
 
 import numpy as np
 
@@ -63,11 +63,16 @@ class GcsNode:
         self.status_time = -math.inf
         self.status_wall = math.inf  # wall time of the newest status (inf: none yet)
         self.truth_flags = 0  # the newest truth's flags (bit 0: on the ground)
+        self.truth_position = np.full(3, np.nan)  # the newest truth's position (NED m)
         self.setpoint_times: deque = deque(maxlen=100_000)  # sim t of the FCC's set-points
+        # (t, pacing slips, fusion latency p99 [s] or None) of fcu-sim's telemetry
+        self.pacing: deque = deque(maxlen=100_000)
         self.modes: deque = deque(maxlen=100_000)  # (t, fcu_mode, in_air) of each status
         self.truth_count = 0
         self.telemetry_count = 0
         self.heartbeat = True
+        self.received: Counter[str] = Counter()  # samples per stream, decoded or dropped
+        self.on_receive = None  # called after each counted sample (lockstep waits)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._session = None
@@ -111,12 +116,19 @@ class GcsNode:
 
     # ---- callbacks ------------------------------------------------------------------
     def _on_truth(self, sample) -> None:
+        try:
+            self._truth(sample)
+        finally:
+            self._count("truth")
+
+    def _truth(self, sample) -> None:
         m = msg.receive(sample, msg.decode_truth, "truth", log, now=self.clock.window_refs)
         if m is None:
             return
         t = m["t"]
         self.clock.observe(t)
         self.truth_flags = int(m["flags"])
+        self.truth_position = np.array(m["position"], dtype=float)
         self.truth_count += 1
         if self.log is not None:
             with self._lock:
@@ -124,6 +136,12 @@ class GcsNode:
                                    m["velocity"], m["rates"], flags=m["flags"])
 
     def _on_mocap(self, sample) -> None:
+        try:
+            self._mocap(sample)
+        finally:
+            self._count("mocap")
+
+    def _mocap(self, sample) -> None:
         m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.window_refs)
         if m is None:
             return
@@ -145,6 +163,12 @@ class GcsNode:
                                    t_publish=t_now if math.isfinite(t_now) else None)
 
     def _on_status(self, sample) -> None:
+        try:
+            self._status(sample)
+        finally:
+            self._count("status")
+
+    def _status(self, sample) -> None:
         m = msg.receive(sample, msg.decode_json, "status", log, now=self.clock.window_refs)
         if m is None:
             return
@@ -159,6 +183,12 @@ class GcsNode:
                 self.log.log_status(self.vehicle, m["t"], m)
 
     def _on_setpoint(self, sample) -> None:
+        try:
+            self._setpoint(sample)
+        finally:
+            self._count("setpoint")
+
+    def _setpoint(self, sample) -> None:
         m = msg.receive(sample, msg.decode_json, "set-point", log, now=self.clock.window_refs)
         if m is None:
             return
@@ -173,15 +203,30 @@ class GcsNode:
                 self.log.log_setpoint(self.vehicle, rec)
 
     def _on_telemetry(self, sample) -> None:
+        try:
+            self._telemetry(sample)
+        finally:
+            self._count("telemetry")
+
+    def _telemetry(self, sample) -> None:
         """fcu-sim's telemetry digest (50 Hz JSON); absent publishers are fine."""
         m = msg.receive(sample, msg.decode_json, "telemetry", log, now=self.clock.window_refs)
         if m is None or not isinstance(m.get("t"), int | float):
             return
         self.telemetry_count += 1
+        slips, p99 = m.get("pacing_slips"), m.get("fusion_latency_p99")
+        if isinstance(slips, int) and (p99 is None or isinstance(p99, int | float)):
+            with self._lock:
+                self.pacing.append((float(m["t"]), slips, p99))
         if self.log is not None:
             data = {k: v for k, v in m.items() if k not in ("t", "v")}
             with self._lock:
                 self.log.log_telemetry(self.vehicle, float(m["t"]), data)
+
+    def _count(self, kind: str) -> None:
+        self.received[kind] += 1
+        if self.on_receive is not None:
+            self.on_receive()
 
     def _heartbeat_loop(self) -> None:
         while not self._stop.is_set():
@@ -259,13 +304,15 @@ class ZenohLink:
                 np.array([f.position for f in sel]).reshape(-1, 3))
 
     def health_data(self, t0: float, t1: float):
-        """(set-point times, mocap capture times, (t, mode, in_air) status samples) in
-        [t0, t1], as the GCS received them."""
+        """(set-point times, mocap capture times, (t, mode, in_air) status samples, (t,
+        pacing slips, fusion latency p99) telemetry samples) in [t0, t1], as the GCS received
+        them."""
         with self.node._lock:
             sp = [t for t in self.node.setpoint_times if t0 <= t <= t1]
             mc = [f.capture_time for f in self.node.frames if t0 <= f.capture_time <= t1]
             modes = [m for m in self.node.modes if t0 <= m[0] <= t1]
-        return sp, mc, modes
+            pacing = [p for p in self.node.pacing if t0 <= p[0] <= t1]
+        return sp, mc, modes, pacing
 
     def _status(self, key: str, default=None):
         return self.node.status.get(key, default)

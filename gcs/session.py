@@ -4,8 +4,9 @@
 :class:`Session` owns the run directory, the :class:`gcs.flightlog.FlightLog` (with the
 run's ``/provenance`` written once at the start: mission file, vehicle files, profiles, PX4
 parameter snapshots, project version and git revision), the link choice (in-process or
-Zenoh, :class:`gcs.links.LinkOptions`), spawning the other processes, teardown (always:
-also on errors and Ctrl-C) and the review at the end. :mod:`gcs.cli` only parses
+Zenoh, :class:`gcs.links.LinkOptions`), the live Foxglove view (``--live``,
+:mod:`gcs.flightlog.live`), spawning the other processes, teardown (always: also on errors
+and Ctrl-C) and the review at the end. :mod:`gcs.cli` only parses
 arguments and calls :func:`fly`, :func:`transfer` or :func:`up`.
 """
 
@@ -43,8 +44,11 @@ class Session:
     whatever happened."""
 
     def __init__(self, name: str, log_dir: str, out: str | Path | None, link: LinkOptions,
-                 run_info: dict[str, Any], progress: Callable[[str], None] = print):
+                 run_info: dict[str, Any], progress: Callable[[str], None] = print,
+                 live: int | None = None):
         self.name, self.log_dir, self.out = name, log_dir, out
+        self.live_port = live  # None: no live view; else the Foxglove WebSocket port
+        self.live = None
         self.link = link
         self.run_info = run_info
         self.progress = progress
@@ -52,15 +56,34 @@ class Session:
         self.flog = None
 
     def __enter__(self) -> Session:
+        """Open the run directory, the log and the live view (once: entering again is a
+        no-op). ``ConfigError`` if the live view's port cannot be served."""
         from gcs.flightlog import FlightLog
+
+        if self.flog is not None:
+            return self
 
         self.run_dir = Path(self.out) if self.out else run_dir_for(self.log_dir, self.name)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.flog = FlightLog(self.run_dir, run_info={**self.run_info,
                                                       "mode": self.link.kind}).open()
+        if self.live_port is not None:
+            from gcs.flightlog.live import LiveView
+
+            try:
+                pace = self.link.speed if self.link.kind == "inprocess" else None
+                self.live = LiveView(self.flog, self.live_port, pace=pace).start()
+            except RuntimeError as exc:
+                self.flog.close()
+                raise ConfigError("gcs", "--live",
+                                  f"{self.live_port}: cannot serve: {exc}") from None
+            self.progress(f"live view on {self.live.url} (Foxglove: open connection, "
+                          f"Foxglove WebSocket; layout layouts/learnfly.json)")
         return self
 
     def __exit__(self, *exc: object) -> None:
+        if self.live is not None:
+            self.live.stop()
         if self.flog is not None:
             self.flog.close()
 
@@ -70,17 +93,24 @@ class Session:
 
     def record_provenance(self, mission_file: str | Path,
                           vehicles: Iterable[tuple[str, str | None]], **extra: Any) -> None:
-        self.flog.log_provenance(0.0, collect(mission_file, vehicles, link=self.link.kind,
-                                              **extra))
+        rec = collect(mission_file, vehicles, link=self.link.kind, **extra)
+        if self.live is not None:  # served before /provenance is advertised
+            self.live.set_vehicle_parameters(rec["vehicles"])
+        self.flog.log_provenance(0.0, rec)
+
+    def record_arena(self, arena: Arena) -> None:
+        """The flight volume on ``/scene/arena`` (for the 3D panel)."""
+        self.flog.log_arena(0.0, arena.name, arena.north, arena.east, arena.down)
 
     @contextmanager
     def arena(self, vehicle: str, profile: str | None, arena: Arena, seed: int, flog=None,
-              sub: str | None = None):
+              sub: str | None = None, start: tuple[float, float] = (0.0, 0.0)):
         """An arena link for ``vehicle`` (torn down on leaving); process logs in the run
         directory, or its ``sub`` folder."""
         run_dir = self.run_dir / sub if sub else self.run_dir
         with open_link(vehicle, profile, arena, seed, self.link,
-                       self.flog if flog is None else flog, run_dir, self.progress) as link:
+                       self.flog if flog is None else flog, run_dir, self.progress,
+                       start=start) as link:
             yield link
 
 
@@ -102,9 +132,10 @@ def _info(name: str, source: str, seed: int, link: LinkOptions) -> dict[str, Any
 
 
 def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
-        out: str | None = None) -> int:
+        out: str | None = None, live: int | None = None) -> int:
     """``gcs fly``: one learning mission; the exit code (0 done, 1 aborted or a process of
-    the arena lost, 2 refused, 3 a trial stayed invalid, 130 interrupted)."""
+    the arena lost, 2 refused, 3 a trial stayed invalid, 130 interrupted). ``live``: serve
+    the log live on that Foxglove WebSocket port (:mod:`gcs.flightlog.live`)."""
     from gcs.mission import load_mission
     from gcs.process import ArenaLostError
     from gcs.review import review
@@ -114,12 +145,18 @@ def fly(mission_file: str, link: LinkOptions, seed: int | None = None,
     if m is None:
         return 2
     seed = m.seed if seed is None else seed
-    with Session(m.name, m.log_dir, out, link, _info(m.name, m.source, seed, link),
-                 _say("gcs fly")) as s:
+    try:
+        s = Session(m.name, m.log_dir, out, link, _info(m.name, m.source, seed, link),
+                    _say("gcs fly"), live=live).__enter__()
+    except ConfigError as exc:
+        print(f"gcs fly: {exc}", file=sys.stderr)
+        return 2
+    with s:
         print(f"gcs fly: {m.name} ({m.learning.algorithm}, {m.learning.iterations} trials) on "
               f"{m.vehicle}; run directory {s.run_dir}")
         s.record_provenance(m.source, [(m.vehicle, m.profile)], seed=seed)
-        with s.arena(m.vehicle, m.profile, m.arena, seed) as arena_link:
+        s.record_arena(m.arena)
+        with s.arena(m.vehicle, m.profile, m.arena, seed, start=m.start) as arena_link:
             runner = MissionRunner(m, arena_link, flightlog=s.flog)
             try:
                 result = runner.run()
@@ -244,8 +281,9 @@ def transfer(mission_file: str, link: LinkOptions, seed: int | None = None,
 
 
 def up(vehicle: str, profile: str | None, arena_name: str, link: LinkOptions,
-       seed: int = 0) -> int:
-    """``gcs up``: spawn the arena for ``vehicle`` and log it until Ctrl-C."""
+       seed: int = 0, live: int | None = None) -> int:
+    """``gcs up``: spawn the arena for ``vehicle`` and log it until Ctrl-C (``live``: and
+    serve the log on that Foxglove WebSocket port)."""
     from dataclasses import replace
 
     from gcs.arena import load_arena
@@ -254,22 +292,39 @@ def up(vehicle: str, profile: str | None, arena_name: str, link: LinkOptions,
     arena = load_arena(arena_name)
     link = replace(link, kind="spawn")
     info = {"vehicle": vehicle, "speed": link.speed}
-    with Session(f"up-{vehicle}", "runs", None, link, info, _say("gcs up")) as s:
+    try:
+        s = Session(f"up-{vehicle}", "runs", None, link, info, _say("gcs up"),
+                    live=live).__enter__()
+    except ConfigError as exc:
+        print(f"gcs up: {exc}", file=sys.stderr)
+        return 2
+    with s:
         s.record_provenance(arena.source, [(vehicle, profile)], seed=seed)
+        s.record_arena(arena)
         with s.arena(vehicle, profile, arena, seed) as arena_link:
             node = arena_link.node
             print(f"gcs up: {vehicle} in {arena.name}; logs and MCAP in {s.run_dir}. MAVLink "
                   f"GCS link on udp 14550 (QGroundControl, MAVProxy). Ctrl-C stops.")
+            lockstep = getattr(arena_link, "clock", None) is not None
+            next_line = 0.0
             try:
                 while True:
                     arena_link.launcher.check()
-                    t = node.clock.now()
+                    if lockstep:  # paced: 0.1 s of wall at a time, --speed x as much sim time
+                        w0 = time.monotonic()
+                        arena_link.advance(0.1 * link.speed)
+                        time.sleep(max(0.0, 0.1 - (time.monotonic() - w0)))
+                        if time.monotonic() < next_line:
+                            continue
+                        next_line = time.monotonic() + 1.0
+                    t = arena_link.now()
                     if math.isfinite(t):
                         st = node.status
                         print(f"\r[{t:8.2f} s] {st.get('fcu_mode', '?'):10s} "
                               f"armed={st.get('armed')} in_air={st.get('in_air')} "
                               f"fcc={st.get('state')}", end="", flush=True)
-                    time.sleep(1.0)
+                    if not lockstep:
+                        time.sleep(1.0)
             except KeyboardInterrupt:
                 print("\ngcs up: stopping")
             except ArenaLostError as exc:

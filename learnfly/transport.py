@@ -35,9 +35,14 @@ _ENDPOINT = re.compile(r"^(tcp|udp|quic|tls)/(\[[0-9a-fA-F:]+\]|[A-Za-z0-9.\-]+)
 _TRUTH, _MOCAP, _COMMAND = f"{ROOT}/world/*/truth", f"{ROOT}/mocap/*/pose", f"{ROOT}/fcc/*/command"
 _STATUS, _SETPOINT, _TELEMETRY = (f"{ROOT}/fcc/*/status", f"{ROOT}/fcc/*/setpoint",
                                   f"{ROOT}/fcu/*/telemetry")
-PUBLISH = {"gcs": (_COMMAND,), "fcc": (_STATUS, _SETPOINT), "fcu": (_TRUTH, _TELEMETRY)}
-SUBSCRIBE = {"gcs": (_TRUTH, _MOCAP, _STATUS, _SETPOINT, _TELEMETRY), "fcc": (_MOCAP, _COMMAND),
-             "fcu": ()}
+# lockstep (learnfly/lockstep.py): the GCS grants, fcu-sim and the FCC mark their own key;
+# the marks carry only counts, so every role may read them
+_GRANT, _LS = f"{ROOT}/lockstep/grant", f"{ROOT}/lockstep/**"
+_LS_FCU, _LS_FCC = f"{ROOT}/lockstep/*/fcu", f"{ROOT}/lockstep/*/fcc"
+PUBLISH = {"gcs": (_COMMAND, _GRANT), "fcc": (_STATUS, _SETPOINT, _LS_FCC),
+           "fcu": (_TRUTH, _TELEMETRY, _LS_FCU)}
+SUBSCRIBE = {"gcs": (_TRUTH, _MOCAP, _STATUS, _SETPOINT, _TELEMETRY, _LS),
+             "fcc": (_MOCAP, _COMMAND, _LS), "fcu": (_LS,)}
 
 
 class TransportError(ValueError):
