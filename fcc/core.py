@@ -116,7 +116,9 @@ class FccCore:
         self.events: deque[str] = deque(maxlen=256)
         self.sent: deque[SetpointRecord] = deque(maxlen=4096)  # the applied set-points
         self._latest_pose: tuple[float, np.ndarray, np.ndarray] | None = None
-        self.pose_guard = PoseGuard(config.body)  # spoofing detection (issue 15, item 3)
+        # spoofing detection (issue 15, item 3): 0.2 s of a consistent stream before poses
+        # pass again, well inside the FCU's 1 s vision-loss timeout (EKF2_NOAID_TOUT)
+        self.pose_guard = PoseGuard(config.body, recover=0.2)
         self._last_vision_sent = -math.inf
         self._last_vision_capture = -math.inf
         self._pose_fresh = False  # _latest_pose not forwarded yet

@@ -1,6 +1,6 @@
 """FCC core under spoofed mocap (issue 15, item 3): a second publisher offset by 1 m for
 1 s is flagged on the status, none of its frames nor of the honest stream's reach the FCU
-meanwhile (it coasts), and forwarding resumes 0.5 s after the stream is consistent again."""
+meanwhile (it coasts), and forwarding resumes 0.2 s after the stream is consistent again."""
 
 import numpy as np
 
@@ -30,12 +30,12 @@ def test_spoofed_stream_is_flagged_and_not_forwarded():
     ps = np.array([p for _, p in forwarded])
     st = core.status()["pose_guard"]
     print(f"forwarded {len(ts)} poses in 4 s; during the spoof "
-          f"{int(np.sum((ts >= 1.0) & (ts < 2.0)))}, in the 0.5 s after it "
-          f"{int(np.sum((ts >= 2.0) & (ts < 2.49)))}; flags {st['flags']}")
+          f"{int(np.sum((ts >= 1.0) & (ts < 2.0)))}, in the 0.2 s after it "
+          f"{int(np.sum((ts >= 2.0) & (ts < 2.19)))}; flags {st['flags']}")
     assert mid["suspect"] and not st["suspect"]
     assert st["flags"]["source"] == 100  # every foreign frame, once each
     assert np.all(np.abs(ps - HOVER).max(axis=1) < 1e-9)  # no spoofed pose reached the FCU
-    assert not np.any((ts >= 1.0) & (ts < 2.49))  # coasting through, and 0.5 s after
-    assert np.sum(ts >= 2.51) > 140  # then forwarded again at 100 Hz
+    assert not np.any((ts >= 1.0) & (ts < 2.19))  # coasting through, and 0.2 s after
+    assert np.sum(ts >= 2.21) > 175  # then forwarded again at 100 Hz
     ev = [e for e in core.events if "mocap" in e]
     assert len(ev) == 2 and "suspect (source)" in ev[0] and "consistent again" in ev[1]
