@@ -30,6 +30,7 @@ from learnfly import commands as cmds
 from learnfly.commands import ARENA_MARGIN, Command, CommandError
 from learnfly.config import Section, load_yaml
 from learnfly.intake import DROPS, Drops
+from learnfly.pose_guard import PoseGuard, Source
 from learnfly.records import SetpointRecord
 
 
@@ -115,8 +116,12 @@ class FccCore:
         self.events: deque[str] = deque(maxlen=256)
         self.sent: deque[SetpointRecord] = deque(maxlen=4096)  # the applied set-points
         self._latest_pose: tuple[float, np.ndarray, np.ndarray] | None = None
+        # spoofing detection (issue 15, item 3): 0.2 s of a consistent stream before poses
+        # pass again, well inside the FCU's 1 s vision-loss timeout (EKF2_NOAID_TOUT)
+        self.pose_guard = PoseGuard(config.body, recover=0.2)
         self._last_vision_sent = -math.inf
         self._last_vision_capture = -math.inf
+        self._pose_fresh = False  # _latest_pose not forwarded yet
         self._next_setpoint = -math.inf
         self._pending: list[Action] = []
         self.rejected_commands = 0
@@ -125,10 +130,28 @@ class FccCore:
 
     # ---- inputs ---------------------------------------------------------------------
     def on_mocap(self, t: float, capture_time: float, position: np.ndarray,
-                 quaternion: np.ndarray, valid: bool = True) -> None:
+                 quaternion: np.ndarray, valid: bool = True, source: Source = None,
+                 sn: int | None = None) -> None:
+        """A decoded pose of this body; one that :class:`learnfly.pose_guard.PoseGuard`
+        flags (a second publisher, a jump) is not forwarded, nor any until the stream is
+        consistent again: the FCU coasts and fails safe as for a dropout."""
+        was = self.pose_guard.suspect
+        use, why = self.pose_guard.check(capture_time, position, valid, source, sn, now=t)
+        if why is not None:  # an absurd capture time forwarded before blocks nothing after
+            self._last_vision_capture = -math.inf
+            self._pose_fresh = False  # and the last good pose is not sent again
+        if why is not None and not was:
+            self.events.append(f"{t:.2f} mocap of {self.config.body} suspect ({why}): "
+                               f"{self.pose_guard.last_reason}; not forwarding it")
+        if was and not self.pose_guard.suspect:
+            self.events.append(f"{t:.2f} mocap of {self.config.body} consistent again: "
+                               "forwarding it")
+        if not use:
+            return
         if valid and np.all(np.isfinite(position)) and np.all(np.isfinite(quaternion)):
             self._latest_pose = (capture_time, np.asarray(position, float),
                                  np.asarray(quaternion, float))
+            self._pose_fresh = True
 
     def on_fcu(self, t: float, digest: FcuDigest) -> None:
         self.fcu = digest
@@ -228,12 +251,14 @@ class FccCore:
         self._watch_gcs(t, actions)
         # vision forwarding: each new frame once, at most vision_rate_hz (a stale pose is
         # never repeated: without frames the FCU must notice the loss and coast)
-        if self._latest_pose is not None and self._latest_pose[0] > self._last_vision_capture \
+        if self._latest_pose is not None and self._pose_fresh and \
+                self._latest_pose[0] > self._last_vision_capture \
                 and t - self._last_vision_sent >= 1.0 / self.config.vision_rate_hz - 1e-9:
             tc, p, q = self._latest_pose
             actions.append(act.VisionPose(tc, p, q))
             self._last_vision_sent = t
             self._last_vision_capture = tc
+            self._pose_fresh = False
         # set-point streaming
         streaming = self.state in ("hold", "goto", "table", "gcs_lost_hold")
         if streaming and self.controller.high_rate:
@@ -316,5 +341,6 @@ class FccCore:
             "last_setpoint": None if last is None else list(last.position),
             "rejected_commands": self.rejected_commands,
             "dropped": self.drops.snapshot(),
+            "pose_guard": self.pose_guard.status(),
             **self.controller.status(),
         }

@@ -39,9 +39,11 @@ from fcc.mavsdk_executor import MavsdkExecutor, fcu_time, read_fcu
 from learnfly import commands as cmds
 from learnfly import keys
 from learnfly import messages as msg
+from learnfly.arena_secret import ArenaSecretError, add_secret_option, resolve
 from learnfly.clock import SimClock
 from learnfly.commands import CommandError
 from learnfly.payloads import PayloadError
+from learnfly.pose_guard import source_of
 from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
@@ -61,7 +63,8 @@ class FccProcess:
                                       if args.arena else None,
                                       model=VehicleModel.load(args.model or args.vehicle,
                                                               args.profile)))
-        self.clock = SimClock(args.speed)
+        self.clock = SimClock(args.speed, confirm=3)  # no single first frame sets it
+        self.secret = resolve(args.secret)
         self.inbox: queue.Queue = queue.Queue()
         self.stop = threading.Event()
         self._events_logged = 0
@@ -72,7 +75,7 @@ class FccProcess:
         if m is None:
             return
         self.clock.observe(m["capture_time"])
-        self.inbox.put(("mocap", m))
+        self.inbox.put(("mocap", (m, *source_of(sample))))
 
     def _on_command(self, sample) -> None:
         got = cmds.receive(sample, log, now=self.clock.window_refs)  # counted in status "dropped"
@@ -90,7 +93,7 @@ class FccProcess:
         from mavsdk.plugins.telemetry import Telemetry
 
         a = self.args
-        session = open_session(connect=a.zenoh_connect)
+        session = open_session(connect=a.zenoh_connect, secret=self.secret, role="fcc")
         veh = a.vehicle
         body = a.body or veh
         subs = [session.declare_subscriber(keys.mocap_key(body), self._on_mocap),
@@ -175,8 +178,9 @@ class FccProcess:
             except queue.Empty:
                 return
             if kind == "mocap":
+                m, source, sn = m
                 self.core.on_mocap(t, m["capture_time"], np.array(m["position"]),
-                                   np.array(m["quaternion"]), bool(m["valid"]))
+                                   np.array(m["quaternion"]), bool(m["valid"]), source, sn)
             else:
                 t_sent, cmd = m
                 try:
@@ -216,6 +220,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--connect-timeout", type=float, default=30.0,
                    help="wall s to wait for the FCU")
     add_parent_option(p)
+    add_secret_option(p)
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
     a = p.parse_args(argv)
     if a.zenoh_connect is None:
@@ -231,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(asctime)s fcc %(levelname)s %(message)s")
     try:
         proc = FccProcess(args)
-    except (TransportError, PayloadError, ValueError) as exc:
+    except (TransportError, PayloadError, ValueError, ArenaSecretError) as exc:
         print(f"fcc: {exc}", file=sys.stderr)
         return 2
 

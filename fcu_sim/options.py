@@ -139,6 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
     z.add_argument("--telemetry-hz", type=_telemetry_rate, default=50.0, metavar="HZ",
                    help="rate of the FCU telemetry (estimate, attitude and thrust set-points) "
                         "in Hz of sim time; 0 = off")
+    z.add_argument("--secret", default=None, metavar="FILE",
+                   help="the arena secret file (authenticated Zenoh hub; default "
+                        "$LEARNFLY_ARENA_SECRET, else an open arena)")
     z.add_argument("--no-zenoh", action="store_true", help="do not publish the truth nor the "
                    "telemetry")
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
@@ -157,6 +160,13 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         v = getattr(args, opt)
         if v is not None and not 1 <= v <= 65535:
             parser.error(f"--{opt.replace('_', '-')} {v}: must be a UDP port in 1-65535")
+    if args.secret is not None:
+        from learnfly.arena_secret import ArenaSecretError, load
+
+        try:
+            load(args.secret)
+        except ArenaSecretError as exc:
+            parser.error(str(exc))
     return args
 
 

@@ -122,7 +122,8 @@ class FcuSimProcess:
         if not a.no_zenoh:
             connect = a.zenoh_connect if a.zenoh_connect is not None else \
                 ["tcp/127.0.0.1:7447"] if not a.zenoh_listen else []
-            self.zenoh = ZenohOut(self.name, a.zenoh_listen, connect, a.telemetry_hz > 0)
+            self.zenoh = ZenohOut(self.name, a.zenoh_listen, connect, a.telemetry_hz > 0,
+                                   secret=a.secret)
             self.zenoh.start()
         if a.lockstep:
             self._start_lockstep()  # from t = 0, as the in-process arena

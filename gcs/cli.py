@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 
 log = logging.getLogger("gcs")
@@ -32,6 +33,10 @@ def _link(args: argparse.Namespace, default: str = "attach", lockstep_default: b
 
     kind = "spawn" if getattr(args, "spawn", False) else \
         "inprocess" if getattr(args, "inprocess", False) else default
+    if getattr(args, "secret", None):  # the arena secret (issue 15): the GCS node and a
+        from learnfly.arena_secret import ENV  # spawned arena read it from the environment
+
+        os.environ[ENV] = args.secret
     return LinkOptions(kind=kind, speed=getattr(args, "speed", 1.0),
                        instance=getattr(args, "instance", 0),
                        zenoh_port=getattr(args, "zenoh_port", 7447),
@@ -133,6 +138,9 @@ def _link_arguments(p: argparse.ArgumentParser, inprocess_help: str) -> None:
                         "the FCC listens; default 14540 + instance)")
     p.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                    help="extra fcu-sim argument with --spawn, e.g. --fcu-arg=--gcs-port=14551")
+    p.add_argument("--secret", default=None, metavar="FILE",
+                   help="the arena secret file (default $LEARNFLY_ARENA_SECRET; --spawn "
+                        "without either writes a fresh one into the run directory)")
 
 
 def _clock_arguments(p: argparse.ArgumentParser) -> None:
@@ -200,6 +208,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the MAVLink API link's UDP port (default 14540 + instance)")
     up.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                     help="extra fcu-sim argument, e.g. --fcu-arg=--param=MPC_XY_P=1.2")
+    up.add_argument("--secret", default=None, metavar="FILE",
+                    help="the arena secret file (default: $LEARNFLY_ARENA_SECRET, else a "
+                         "fresh one in the run directory)")
     _live_argument(up)
     up.set_defaults(fn=_up)
     mocap = sub.add_parser("mocap", help="run the arena's mocap system and Zenoh hub",

@@ -54,6 +54,7 @@ class Launcher:
     start_at: tuple[float, float] = (0.0, 0.0)  # where the vehicle stands at t = 0
     mocap: bool = True  # start gcs mocap (a fleet starts it once, for every vehicle)
     tracked: list[str] = field(default_factory=list)  # the mocap's vehicles (default: ours)
+    secret: Path | None = None  # the arena secret file (issue 15): each child gets --secret
     children: list[Spawned] = field(default_factory=list)
     dead: Spawned | None = None  # the first child found dead by the watcher
     say: object = None  # callable(text) for the one-line death notice (default: stderr)
@@ -73,7 +74,8 @@ class Launcher:
     @property
     def _parent(self) -> list[str]:
         """Every child exits (after landing) when this process dies: ``--parent-pid``."""
-        return ["--parent-pid", str(os.getpid())]
+        return ["--parent-pid", str(os.getpid())] + \
+            (["--secret", str(self.secret)] if self.secret is not None else [])
 
     def start(self) -> Launcher:
         ls = ["--lockstep"] if self.lockstep else []

@@ -22,6 +22,7 @@ import numpy as np
 
 from gcs.arena import Arena
 from gcs.logwire import wire_inprocess
+from learnfly import arena_secret
 from learnfly import commands as cmds
 
 KINDS = ("inprocess", "spawn", "attach")
@@ -135,12 +136,15 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
     try:
         if opts.kind == "spawn":
             run_dir.mkdir(parents=True, exist_ok=True)
+            secret = arena_secret.for_run(run_dir)  # issue 15: an authenticated arena
             launcher = Launcher(run_dir, vehicle, profile, opts.speed, seed, opts.instance,
                                 zenoh=opts.zenoh, fcu_extra=list(opts.fcu_extra),
                                 api_port=opts.api_port, arena=arena.source,
-                                lockstep=opts.lockstep, start_at=start).start()
+                                lockstep=opts.lockstep, start_at=start,
+                                secret=secret.path).start()
         node = GcsNode(arena, vehicle, speed=opts.speed, flightlog=flog,
-                       connect=[opts.zenoh])
+                       connect=[opts.zenoh],
+                       secret=launcher.secret if launcher is not None else None)
         watch = launcher.check if launcher is not None else None
         if opts.lockstep:
             from gcs.lockstep_link import ArenaClock, LockstepLink, physics_dt

@@ -24,19 +24,23 @@ from gcs.mocap import MocapEmulator, TruthSample
 from learnfly import keys
 from learnfly import lockstep as ls
 from learnfly import messages as msg
+from learnfly.arena_secret import ArenaSecretError, add_secret_option, resolve
+from learnfly.clock import SimClock
 from learnfly.config import ConfigError
 from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
 log = logging.getLogger("mocap")
+TRUTH_MAX_SPEED = 50.0  # sim time / wall time the truth window allows (the runs use <= 10)
 
 
 class MocapNode:
     """Truth in, poses out, one emulator per tracked body."""
 
     def __init__(self, arena, listen: list[str], seed: int = 0,
-                 vehicles: list[str] | None = None, lockstep: bool = False):
+                 vehicles: list[str] | None = None, lockstep: bool = False, secret=None):
         self.arena = arena
+        self.secret = secret  # learnfly.arena_secret.ArenaSecret: authenticated hub
         self.listen = listen
         order = list(arena.bodies.values()) if vehicles is None else list(vehicles)
         bodies = {b: v for v in order for b, w in arena.bodies.items() if w == v}
@@ -51,10 +55,13 @@ class MocapNode:
         self.published = 0
         self.poses = dict.fromkeys(bodies, 0)  # poses published per body (lockstep counts)
         self.truth_wall = time.monotonic()  # wall time of the newest truth sample
+        # truth stamps are judged against a clock (issue 15): no speed option here, so the
+        # horizon allows up to TRUTH_MAX_SPEED x wall time; none but agreeing stamps start it
+        self.clock = SimClock(TRUTH_MAX_SPEED, confirm=3)
         self._lock = threading.Lock()
 
     def start(self) -> MocapNode:
-        self.session = open_session(listen=self.listen)
+        self.session = open_session(listen=self.listen, secret=self.secret)
         self.pubs = {b: self.session.declare_publisher(keys.mocap_key(b)) for b in self.emulators}
         self.marks = {b: self.session.declare_publisher(ls.mocap_key(b)) for b in self.emulators}
         self.subs = [self.session.declare_subscriber(keys.truth_key(v), self._handler(b))
@@ -68,23 +75,33 @@ class MocapNode:
         emu = self.emulators[body]
         pub = self.pubs[body]
         mark = self.marks[body]
+        sn = iter(range(1 << 62))  # the source info the FCC's pose guard checks (issue 15)
+        try:
+            import zenoh
+
+            pub_id = pub.id
+            info = lambda: zenoh.SourceInfo(pub_id, next(sn))  # noqa: E731
+        except Exception:  # noqa: BLE001 - an unstable Zenoh API: poses without source info
+            info = lambda: None  # noqa: E731
 
         def publish(t: float) -> None:
             with self._lock:
                 frames = emu.poll(t)
             for f in frames:
                 pub.put(msg.encode_mocap(f.capture_time, f.position, f.quaternion,
-                                         f.tracking_valid))
+                                         f.tracking_valid), source_info=info())
                 self.published += 1
                 self.poses[body] += 1
             if self.lockstep:
                 mark.put(ls.encode_mark(t, poses=self.poses[body]))
 
         def on_truth(sample) -> None:
-            m = msg.receive(sample, msg.decode_truth, f"truth ({body})", log)
+            m = msg.receive(sample, msg.decode_truth, f"truth ({body})", log,
+                            now=self.clock.window_refs)
             if m is None:
                 return
             t = m["t"]
+            self.clock.observe(t)
             self.truth_wall = time.monotonic()
             with self._lock:
                 emu.on_truth(body, TruthSample(t, np.array(m["position"]),
@@ -145,14 +162,15 @@ def main(argv: list[str] | None = None) -> int:
                    help="lockstep with the arena: a done mark after each truth sample's poses "
                         "(docs/contracts.md)")
     add_parent_option(p)
+    add_secret_option(p)
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
     a = p.parse_args(argv)
     logging.basicConfig(level=a.log_level, stream=sys.stderr,
                         format="%(asctime)s mocap %(levelname)s %(message)s")
     try:
         node = MocapNode(load_arena(a.arena), a.listen or [DEFAULT_ENDPOINT], a.seed,
-                         a.vehicle, lockstep=a.lockstep).start()
-    except (ConfigError, TransportError) as exc:
+                         a.vehicle, lockstep=a.lockstep, secret=resolve(a.secret)).start()
+    except (ConfigError, TransportError, ArenaSecretError) as exc:
         print(f"gcs mocap: {exc}", file=sys.stderr)
         return 2
     stop = threading.Event()

@@ -23,7 +23,10 @@ from gcs.mocap import MocapPose
 from learnfly import commands as cmds
 from learnfly import keys
 from learnfly import messages as msg
+from learnfly.arena_secret import resolve
 from learnfly.clock import SimClock
+from learnfly.intake import DROPS
+from learnfly.pose_guard import PoseGuard, source_of
 from learnfly.records import RecordError, SetpointRecord
 from learnfly.transport import DEFAULT_ENDPOINT, open_session
 
@@ -44,14 +47,16 @@ class GcsNode:
 
     def __init__(self, arena: Arena, vehicle: str, speed: float = 1.0,
                  connect: list[str] | None = None, flightlog: FlightLog | None = None,
-                 body: str | None = None, truth_name: str | None = None):
+                 body: str | None = None, truth_name: str | None = None, secret=None):
         self.arena = arena
+        self.secret = resolve(secret)  # a path, else $LEARNFLY_ARENA_SECRET, else open
         self.vehicle = vehicle
         self.truth_name = truth_name or vehicle
         self.body = body or next((b for b, v in arena.bodies.items() if v == vehicle), vehicle)
         self.speed = speed
         self.connect = connect or [DEFAULT_ENDPOINT]
-        self.clock = SimClock(speed)
+        self.clock = SimClock(speed, confirm=3)  # no single first frame sets it
+        self.pose_guard = PoseGuard(self.body, warmup=0.5, strict=False)  # no foreign frames
         self.log = flightlog
         self.frames: deque = deque(maxlen=200_000)
         self.status: dict = {}
@@ -75,7 +80,7 @@ class GcsNode:
 
     # ---- lifecycle ------------------------------------------------------------------
     def start(self) -> GcsNode:
-        self._session = open_session(connect=self.connect)
+        self._session = open_session(connect=self.connect, secret=self.secret, role="gcs")
         s = self._session
         self._subs = [
             s.declare_subscriber(keys.truth_key(self.truth_name), self._on_truth),
@@ -143,6 +148,13 @@ class GcsNode:
         f = MocapPose(self.body, m["capture_time"], np.array(m["position"]),
                       np.array(m["quaternion"]), bool(m["valid"]))
         with self._lock:
+            use, why = self.pose_guard.check(f.capture_time, f.position, f.tracking_valid,
+                                             *source_of(sample), now=self.clock.now())
+            if not use:  # issue 15: a spoofed or unconfirmed frame is no measurement
+                if why is not None:
+                    DROPS.drop(keys.mocap_key(self.body), "spoof",
+                               f"{why}: {self.pose_guard.last_reason}", log)
+                return
             self.frames.append(f)
             if self.log is not None:
                 t_now = self.clock.now()
