@@ -170,6 +170,9 @@ def fly_fleet(path: str, link_opts, seed: int | None = None, out: str | None = N
     w0 = time.monotonic()
     flog = FlightLog(run_dir, run_info={"mission": fleet.name, "source": fleet.source,
                                         "seed": fleet.seed, "mode": "fleet"}).open()
+    from learnfly import arena_secret
+
+    secret = arena_secret.for_run(run_dir)  # one authenticated arena for the whole fleet
     results: dict[str, object] = {}
     errors: dict[str, BaseException] = {}
     with ExitStack() as stack:
@@ -187,7 +190,7 @@ def fly_fleet(path: str, link_opts, seed: int | None = None, out: str | None = N
             la = Launcher(sub, m.vehicle, m.profile, link_opts.speed, m.seed,
                           link_opts.instance + i, zenoh=link_opts.zenoh, fcu_extra=extra,
                           arena=fleet.arena.source, lockstep=True, start_at=m.start,
-                          mocap=i == 0, tracked=vehicles, api_port=api)
+                          mocap=i == 0, tracked=vehicles, api_port=api, secret=secret.path)
             if i == 0:  # the cameras with the body seeds of the members: seed + 1 + i
                 la.seed = fleet.seed
             launchers.append(la.start())
@@ -197,7 +200,7 @@ def fly_fleet(path: str, link_opts, seed: int | None = None, out: str | None = N
         nodes = []
         for m in fleet.members:
             node = GcsNode(fleet.arena, m.vehicle, speed=link_opts.speed, flightlog=flog,
-                           connect=[link_opts.zenoh])
+                           connect=[link_opts.zenoh], secret=secret.path)
             node._lock = lock
             node.heartbeat = False
             nodes.append(node.start())
