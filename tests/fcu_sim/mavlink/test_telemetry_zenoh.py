@@ -18,7 +18,7 @@ from tests.ports import zenoh_endpoint
 
 INSTANCES = (38, 39)
 FIELDS = {"v", "t", "position", "velocity", "quaternion", "q_sp", "thrust_sp", "rates_sp",
-          "mode", "armed", "landed", "landed_state"}
+          "mode", "armed", "landed", "landed_state", "pacing_slips", "fusion_latency_p99"}
 
 
 @pytest.mark.timeout(60)
