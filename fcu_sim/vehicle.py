@@ -9,7 +9,7 @@ simulator-only sections (``sensors``, ``loops``) and builds :class:`RigidBodyPar
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -57,6 +57,21 @@ class Vehicle:
     def hover_thrust(self) -> float:
         """Normalised collective that holds the weight (thrust linear in command)."""
         return self.body.mass * self.body.gravity / self.body.max_thrust
+
+    def perturbed(self, mass: float = 1.0, inertia: float | tuple[float, float, float] = 1.0,
+                  k_f: float = 1.0, c_drag: float = 1.0) -> Vehicle:
+        """This vehicle with its body scaled: each argument multiplies the file's value
+        (``inertia`` per principal axis or one factor for all). The PX4 parameters, the
+        set-point link and the identified loops stay the nominal ones (``gcs sweep``)."""
+        f = {"mass": mass, "k_f": k_f, "c_drag": c_drag}
+        scale = np.broadcast_to(np.asarray(inertia, dtype=float), (3,))
+        for key, v in (*f.items(), *(("inertia", x) for x in scale)):
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"Vehicle.perturbed: {key} factor = {v}, must be > 0")
+        b = self.body
+        body = replace(b, mass=b.mass * mass, inertia=b.inertia * scale[:, None],
+                       k_f=b.k_f * k_f, c_drag=b.c_drag * c_drag)
+        return replace(self, body=body)
 
 
 def rigid_body(d: VehicleDescription) -> RigidBodyParams:

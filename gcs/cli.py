@@ -6,6 +6,7 @@
     gcs mocap [--arena flyart] [--listen tcp/127.0.0.1:7447]   # the cameras + Zenoh hub
     gcs learn RUN.mcap                                  # redo the learning from the log
     gcs review RUN.mcap                                 # Table 9.4, plots, report.md
+    gcs sweep MISSION.yaml [--workers N | --scheduler ADDR]   # Monte Carlo (gcs.sweep)
 
 ``fly`` runs a learning mission: without ``--spawn`` it expects ``gcs mocap``, ``fcu-sim``
 and ``fcc`` already running (started by hand, see the README); ``--spawn`` starts them,
@@ -152,6 +153,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--seed", type=int, default=None, help="override the mission's seed")
     _link_arguments(tr, "fly every phase in this process (the default)")
     tr.set_defaults(fn=_transfer)
+    from gcs import sweep
+
+    sw = sub.add_parser("sweep", help="Monte Carlo of a learning mission over perturbed "
+                                      "vehicles (in-process)")
+    sweep.add_arguments(sw)
+    sw.set_defaults(fn=sweep.command)
     return p
 
 

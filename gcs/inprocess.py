@@ -15,6 +15,8 @@ fcu-sim with ``--setpoint-delay vehicle``.
 from __future__ import annotations
 
 from collections import Counter, deque
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +28,7 @@ from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.harness import Simulation
 from fcu_sim.mavlink import setpoints
 from fcu_sim.telemetry_digest import digest
+from fcu_sim.vehicle import load_vehicle
 from gcs.arena import Arena, load_arena
 from gcs.mocap import MocapEmulator, TruthSample
 from learnfly import commands as cmds
@@ -108,9 +111,13 @@ class InProcessArena:
     TICK = 0.004  # s: truth to the cameras and the FCC loop (250 Hz)
 
     def __init__(self, vehicle: str = "antx", arena: Arena | str = "flyart", seed: int = 0,
-                 profile: str | None = None, fcc: FccConfig | None = None):
+                 profile: str | None = None, fcc: FccConfig | None = None,
+                 perturb: Mapping[str, Any] | None = None):
+        """``perturb``: body scale factors for the simulated vehicle only
+        (:meth:`fcu_sim.vehicle.Vehicle.perturbed`); the FCC keeps the nominal model."""
         self.arena = load_arena(arena) if isinstance(arena, str) else arena
-        self.sim = Simulation.create(vehicle, profile, seed=seed)
+        self.sim = Simulation(load_vehicle(vehicle, profile).perturbed(**(perturb or {})),
+                              seed=seed)
         self.sim.vision_enabled = False  # the FCU sees the arena's mocap, through the FCC
         body = next((b for b, v in self.arena.bodies.items() if v == vehicle), vehicle)
         self.mocap = MocapEmulator(self.arena.mocap, [body], seed=seed + 1)

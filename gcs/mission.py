@@ -291,6 +291,7 @@ def load_mission(path: str | Path) -> Mission:
         learning = parse_learning(s.section("learning"))
     between = s.text("between_iterations", "hover", choices=BETWEEN)
     rf = parse_run_fields(s, trajectory.altitude if trajectory else 2.0)
+    s.raw("sweep", None)  # gcs sweep's section, validated by gcs.sweep.parse_sweep
     s.finish()
     if trajectory is not None and learning is not None:
         with s.collect():
