@@ -130,6 +130,11 @@ def plot(path: Path, results: list[dict[str, Any]], s: dict[str, Any], title: st
         a.semilogy(x, final, ".")
         a.axhline(100 * s["converged_below"], ls="--", color="k", lw=0.8)
         a.set(xlabel=name, ylabel="last e_pos [cm]" if k == 0 else None)
+    from matplotlib.ticker import FormatStrFormatter
+
+    for a in fig.axes:  # plain numbers on the log axes (not 6 x 10^0)
+        a.yaxis.set_major_formatter(FormatStrFormatter("%g"))
+        a.yaxis.set_minor_formatter(FormatStrFormatter("%g"))
     fig.savefig(path.with_suffix(".png"), dpi=130)
     fig.savefig(path.with_suffix(".svg"))
     plt.close(fig)

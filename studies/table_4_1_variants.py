@@ -83,7 +83,11 @@ def run_one(item: tuple[str, str, float, float, float]) -> dict:
     """Map item ``(profile, controller, horizon, rtol, t_skip)`` -> norms on both windows."""
     name, v, horizon, rtol, t_skip = item
     inr = profile(name)
-    r = simulate(inr, controller(v, inr), horizon, OMEGA0_TRACK, rtol=rtol, atol=rtol * 1e-2)
+    # C_gamma's leakage (sigma gamma = 1e4 1/s) makes the system stiff: RK45 needs ~60x the
+    # steps of LSODA for the same result (5 s: ||e||_2 agrees to 4e-6 relative)
+    method = "LSODA" if v == "C_gamma" else "RK45"
+    r = simulate(inr, controller(v, inr), horizon, OMEGA0_TRACK, rtol=rtol, atol=rtol * 1e-2,
+                 method=method)
     keep = r.t >= t_skip - 1e-9
     skip, full = error_norms(r.t[keep], r.e[keep]), error_norms(r.t, r.e)
     return {"profile": name, "controller": v, "sigma_Jdot": inr.sigma,
