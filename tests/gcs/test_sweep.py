@@ -96,3 +96,21 @@ def test_small_sweep_summary_matches_the_mcaps(tmp_path):
     assert s["worst"][0]["final_e_pos"] == pytest.approx(max(e_log))
     assert s["vehicle_seconds_per_wall_second"] > 0
     assert (out / "sweep.png").stat().st_size > 10_000 and (out / "report.md").is_file()
+
+
+@pytest.mark.timeout(240)
+def test_sweep_on_a_dask_cluster_flies_the_same_runs(tmp_path):
+    """``--scheduler``: the runs go to a LocalCluster's worker process over TCP loopback and
+    give the numbers of the local run (each run depends on its own seeds only)."""
+    distributed = pytest.importorskip("distributed")
+    path = _mission(tmp_path, runs=1, trials=1, truth_hz=10.0)
+    _, local = run_sweep(path, tmp_path / "local", workers=1, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", scheduler_port=0,
+                                  dashboard_address=None) as cluster:
+        rc = gcs_main(["sweep", str(path), "--out", str(tmp_path / "dask"), "--no-progress",
+                       "--scheduler", cluster.scheduler_address])
+    assert rc == 0
+    remote = json.loads((tmp_path / "dask" / "summary.json").read_text())
+    assert remote["final_e_pos"] == local["final_e_pos"]
+    assert remote["per_trial"] == local["per_trial"]
