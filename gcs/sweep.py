@@ -25,8 +25,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from learnfly.config import ConfigError, Section, load_yaml
 
 #: sweep.perturb keys: (allowed low, allowed high, unit / meaning)
@@ -108,6 +106,8 @@ class RunSpec:
 
 def draw(cfg: SweepConfig, i: int) -> dict[str, Any]:
     """The perturbation of run ``i`` (uniform on each range; fixed draw order)."""
+    import numpy as np  # lazy: `gcs --help` and `gcs fly` do not pay for it
+
     rng = np.random.default_rng([cfg.seed, i])
     out: dict[str, Any] = {}
     for key in PERTURBATIONS:  # always draw, so one range does not shift the others
@@ -138,6 +138,8 @@ def specs(mission_file: str | Path, cfg: SweepConfig, sweep_dir: Path,
 
 def run_one(spec: RunSpec) -> dict[str, Any]:
     """Fly one perturbed mission in-process; write its MCAP and ``result.json``."""
+    import numpy as np
+
     from gcs.inprocess import InProcessArena
     from gcs.links import InProcessLink, LinkOptions
     from gcs.logwire import wire_inprocess
