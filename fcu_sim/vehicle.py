@@ -63,11 +63,13 @@ class Vehicle:
         """This vehicle with its body scaled: each argument multiplies the file's value
         (``inertia`` per principal axis or one factor for all). The PX4 parameters, the
         set-point link and the identified loops stay the nominal ones (``gcs sweep``)."""
-        f = {"mass": mass, "k_f": k_f, "c_drag": c_drag}
+        f = {"mass": mass, "k_f": k_f}
         scale = np.broadcast_to(np.asarray(inertia, dtype=float), (3,))
         for key, v in (*f.items(), *(("inertia", x) for x in scale)):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"Vehicle.perturbed: {key} factor = {v}, must be > 0")
+        if not (math.isfinite(c_drag) and c_drag >= 0):  # no drag is a body too
+            raise ValueError(f"Vehicle.perturbed: c_drag factor = {c_drag}, must be >= 0")
         b = self.body
         body = replace(b, mass=b.mass * mass, inertia=b.inertia * scale[:, None],
                        k_f=b.k_f * k_f, c_drag=b.c_drag * c_drag)

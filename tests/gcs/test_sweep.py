@@ -38,13 +38,15 @@ def test_perturbed_vehicle_scales_the_body_only():
     assert p.body.k_f == pytest.approx(0.9 * v.body.k_f)
     assert p.body.c_drag == pytest.approx(3.0 * v.body.c_drag)
     assert p.px4 == v.px4 and p.targets == v.targets  # the autopilot is not told
-    # the physics kernel sees the new numbers: a heavier body with the nominal hover
-    # thrust sinks (the hover estimate is the nominal mass's)
+    # the physics kernel and the simulation see the new numbers
     assert not np.array_equal(p.body.kernel_params, v.body.kernel_params)
     sim = Simulation(p, seed=0)
     assert sim.body.params.mass == pytest.approx(1.2 * v.body.mass)
     with pytest.raises(ValueError, match="mass factor = 0"):
         v.perturbed(mass=0.0)
+    with pytest.raises(ValueError, match="c_drag factor = -1"):
+        v.perturbed(c_drag=-1.0)
+    assert v.perturbed(c_drag=0.0).body.c_drag == 0.0
 
 
 def test_sweep_section_is_validated_with_one_line_errors(tmp_path):
