@@ -8,6 +8,7 @@
     gcs mocap [--arena flyart] [--listen tcp/127.0.0.1:7447]   # the cameras + Zenoh hub
     gcs learn RUN.mcap                                  # redo the learning from the log
     gcs review RUN.mcap                                 # Table 9.4, plots, report.md
+    gcs sweep MISSION.yaml [--workers N | --scheduler ADDR]   # Monte Carlo (gcs.sweep)
 
 ``fly`` runs a learning mission: without ``--spawn`` it expects ``gcs mocap``, ``fcu-sim``
 and ``fcc`` already running (started by hand, see the README); ``--spawn`` starts them,
@@ -251,6 +252,12 @@ def build_parser() -> argparse.ArgumentParser:
                          "API bind port, GCS-link destination and bind ports (default: from "
                          "--instance)")
     fl.set_defaults(fn=_fleet)
+    from gcs import sweep
+
+    sw = sub.add_parser("sweep", help="Monte Carlo of a learning mission over perturbed "
+                                      "vehicles (in-process)")
+    sweep.add_arguments(sw)
+    sw.set_defaults(fn=sweep.command)
     return p
 
 

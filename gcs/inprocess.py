@@ -21,6 +21,8 @@ frames, the FCC's step and its messages to the FCU, handled at the tick.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
@@ -33,7 +35,7 @@ from fcu_sim.harness import Simulation
 from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from fcu_sim.telemetry_digest import digest
-from fcu_sim.vehicle import start_state
+from fcu_sim.vehicle import load_vehicle, start_state
 from gcs.arena import Arena, load_arena
 from gcs.mocap import MocapEmulator, MocapPose, TruthSample
 from learnfly import commands as cmds
@@ -90,9 +92,14 @@ class InProcessArena:
 
     def __init__(self, vehicle: str = "antx", arena: Arena | str = "flyart", seed: int = 0,
                  profile: str | None = None, fcc: FccConfig | None = None, sysid: int = 1,
-                 start: tuple[float, float] = (0.0, 0.0)):
+                 start: tuple[float, float] = (0.0, 0.0),
+                 perturb: Mapping[str, Any] | None = None):
+        """``perturb``: body scale factors for the simulated vehicle only
+        (:meth:`fcu_sim.vehicle.Vehicle.perturbed`, ``gcs sweep``); the FCC keeps the
+        nominal model."""
         self.arena = load_arena(arena) if isinstance(arena, str) else arena
-        self.sim = Simulation.create(vehicle, profile, seed=seed, x0=start_state(*start))
+        self.sim = Simulation(load_vehicle(vehicle, profile).perturbed(**(perturb or {})),
+                              seed=seed, x0=start_state(*start))
         self.sim.commander.geofence = FcuGeofence.arena()  # as fcu-sim by default
         self.sim.params.set("GF_ACTION", 2, source="fcu-sim arena default")
         origin = GeodeticOrigin(self.arena.lat_deg, self.arena.lon_deg, self.arena.alt_m)

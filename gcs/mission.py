@@ -298,6 +298,7 @@ def load_mission(path: str | Path) -> Mission:
     between = s.text("between_iterations", "hover", choices=BETWEEN)
     start = s.vector("start", 2, (0.0, 0.0))
     rf = parse_run_fields(s, trajectory.altitude if trajectory else 2.0)
+    s.raw("sweep", None)  # gcs sweep's section, validated by gcs.sweep.parse_sweep
     s.finish()
     if trajectory is not None and learning is not None:
         with s.collect():
