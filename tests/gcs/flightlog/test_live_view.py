@@ -82,7 +82,9 @@ def test_poses_arrive_at_the_arena_rates_equal_to_the_log(flown):
                       f"{flight_wall:.1f} s wall, --speed {SPEED:g}):"] + report))
     truth = got.messages["/world/antx/truth"]
     paced = (truth[-1][0] - truth[0][0]) / 1e9 / (truth[-1][2] - truth[0][2])
-    assert paced == pytest.approx(SPEED, rel=0.3)  # sim s per wall s as it arrived
+    # sim s per wall s as it arrived: never faster than --speed (the live view paces the
+    # in-process flight); slower only when the host is busy (2.2 seen under a full suite)
+    assert 0.5 < paced <= 1.3 * SPEED
     for topic, rate in POSES.items():
         msgs = got.messages[topic]
         cls = protobuf_class(got.topic_channel(topic))
