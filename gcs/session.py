@@ -64,6 +64,9 @@ class Session:
             return self
 
         self.run_dir = Path(self.out) if self.out else run_dir_for(self.log_dir, self.name)
+        if (self.run_dir / "run.mcap").exists():
+            raise ConfigError("gcs", "--out", f"{self.run_dir} already holds a run's log "
+                              "(run.mcap): choose another directory or remove it")
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.flog = FlightLog(self.run_dir, run_info={**self.run_info,
                                                       "mode": self.link.kind}).open()

@@ -75,3 +75,17 @@ def test_shifted_log_shifts_every_time_stamp():
     assert log.calls[0][1][1].t == 101.0
     assert log.calls[1][1][1] == 102.0 and log.calls[2][1][1] == 103.0
     assert log.calls[3][1][1] == 104.0 and log.calls[3][2]["t_publish"] == 104.5
+
+
+def test_a_run_directory_with_a_log_is_refused_not_overwritten(tmp_path, capsys):
+    from gcs import session
+    from gcs.links import LinkOptions
+
+    (tmp_path / "run.mcap").write_bytes(b"an earlier run")
+    from pathlib import Path
+
+    mission = Path(__file__).resolve().parents[3] / "missions" / "eight_antx_silc.yaml"
+    code = session.fly(str(mission), LinkOptions(), out=str(tmp_path))
+    assert code == 2
+    assert "already holds a run's log" in capsys.readouterr().err
+    assert (tmp_path / "run.mcap").read_bytes() == b"an earlier run"
