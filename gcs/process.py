@@ -294,14 +294,10 @@ class ZenohLink:
             time.sleep(min(0.01, max((end - self.now()) / self.node.speed, 0.0005)))
 
     def frames_since(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
+        from gcs.links import frames_since
+
         with self.node._lock:
-            frames = self.node.frames
-            k = len(frames)
-            while k > 0 and frames[k - 1].capture_time >= t0:
-                k -= 1
-            sel = [frames[i] for i in range(k, len(frames))]
-        return (np.array([f.capture_time for f in sel]),
-                np.array([f.position for f in sel]).reshape(-1, 3))
+            return frames_since(self.node.frames, t0)
 
     def health_data(self, t0: float, t1: float):
         """(set-point times, mocap capture times, (t, mode, in_air) status samples, (t,
