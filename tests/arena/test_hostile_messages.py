@@ -23,7 +23,7 @@ from learnfly.payloads import TRUTH, PayloadError, decode, encode
 from learnfly.transport import open_session
 from tests.sim_wait import until
 
-SPEED = 2.0
+SPEED = 1.0  # free-running: at 2 the FCU failed safe once with two CPU hogs beside the suite
 HOVER = np.array([0.0, 0.0, -2.0])
 Q = (1.0, 0.0, 0.0, 0.0)
 CMD, POSE, TRUTH_KEY = keys.command_key("antx"), keys.mocap_key("antx"), keys.truth_key("antx")
