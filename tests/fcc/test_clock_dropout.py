@@ -68,15 +68,16 @@ def test_setpoints_stream_through_a_mocap_dropout(tmp_path, arena_ports):
     frames = [f for f in frames if lo <= f.capture_time <= hi]
     in_drop = [f for f in frames if T_DROP <= f.capture_time < T_DROP + DROP]
     after = np.array([f.position for f in frames if f.capture_time > T_DROP + DROP + 0.5])
+    worst = float(np.max(np.linalg.norm(after - HOVER, axis=1)))
     gap = float(np.max(np.diff(t)))
     st_gap = float(np.max(np.diff([s[0] for s in st])))
     print(f"dropout at {T_DROP:g} s for {DROP:g} s: {len(t)} set-points in [{lo:g}, {hi:g}] "
           f"s, largest gap {1000 * gap:.0f} ms (status: {1000 * st_gap:.0f} ms); "
           f"{len(in_drop)} mocap frames in the dropout; modes {sorted({s[1] for s in st})}; "
-          f"worst hover error after it {100 * np.max(np.linalg.norm(after - HOVER, axis=1)):.1f} cm")
+          f"worst hover error after it {100 * worst:.1f} cm")
     assert not in_drop and len(frames) > 100  # the arena file's occlusion happened
     assert t[0] - lo < 0.1 and hi - t[-1] < 0.1
     assert gap <= 2 * T_ILC + 1e-9  # no hole in the stream (the mocap-only clock left 435 ms)
     assert st_gap <= 2 * STATUS_PERIOD + 1e-9  # the status (the GCS watchdog) on that clock
     assert st and all(mode == "OFFBOARD" and in_air for _, mode, in_air in st)
-    assert np.max(np.linalg.norm(after - HOVER, axis=1)) < 0.15  # still hovering
+    assert worst < 0.15  # still hovering
