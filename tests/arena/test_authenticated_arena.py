@@ -1,4 +1,4 @@
-"""Issue 15 acceptance: an authenticated arena over three real processes. With the arena
+"""Issue 15 acceptance: an authenticated arena over three real processes in lockstep. With the arena
 secret the GCS flies; a foreign Zenoh session without it (as a client, as a peer, or with
 another arena's secret) cannot open a link, so its commands never reach the FCC (the vehicle
 does not move) and it receives no truth; a session with the secret but the FCC's role cannot
@@ -6,21 +6,28 @@ command either (access control on the hub)."""
 
 import json
 import threading
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
 
-from gcs.arena import load_arena
-from gcs.launcher import Launcher
-from gcs.process import GcsNode, ZenohLink
 from learnfly import arena_secret, keys
 from learnfly import commands as cmds
 from learnfly.transport import TransportError, open_session
+from tests.arena_kit import hovering_lockstep
 from tests.sim_wait import until
 
-SPEED = 2.0
 HOVER = np.array([0.0, 0.0, -2.0])
 AWAY = [1.5, 0.0, -2.0]
+
+
+@contextmanager
+def _closing(sessions: list):
+    try:
+        yield
+    finally:
+        for s in sessions:
+            s.close()
 
 
 def _raw_peer(endpoint: str):
@@ -38,12 +45,7 @@ def _raw_peer(endpoint: str):
 @pytest.mark.timeout(240)
 def test_only_the_secret_flies_the_arena(tmp_path, arena_ports):
     zenoh = arena_ports.endpoint
-    secret = arena_secret.generate(tmp_path / "arena.secret")
     other = arena_secret.generate(tmp_path / "other.secret")
-    launcher = Launcher(tmp_path, "antx", speed=SPEED, secret=secret.path,
-                        **arena_ports.launcher_kw())
-    node = GcsNode(load_arena("flyart"), "antx", speed=SPEED, connect=[zenoh],
-                   secret=secret.path)
     heard = {"peer": 0, "rogue": 0}
     lock = threading.Lock()
 
@@ -54,23 +56,10 @@ def test_only_the_secret_flies_the_arena(tmp_path, arena_ports):
         return cb
 
     strangers = []
-    try:
-        launcher.start()
-        node.start()
-        for _ in range(60):
-            if node.wait_for_vehicle(1.0):
-                break
-            launcher.check()
-        assert node.wait_for_vehicle(1.0), "no truth / FCC status in the authenticated arena"
-        link = ZenohLink(node)
-        link.advance(1.0)
-        link.command(cmds.Arm())
-        assert until(link, link.armed, 10.0)
-        link.command(cmds.Takeoff(altitude=2.0))
-        assert until(link, lambda: link.flying() and link.mode() == "AUTO_LOITER", 20.0)
-        link.command(cmds.Goto(position=HOVER.tolist(), yaw=0.0))
-        link.advance(6.0)
-        assert link.mode() == "OFFBOARD"
+    with hovering_lockstep(tmp_path, arena_ports, HOVER, settle=6.0) as link, \
+            _closing(strangers):
+        node = link.node
+        secret = arena_secret.load(link.launcher.secret)
         # strangers: a client without the secret, one with another arena's secret
         for bad in (None, other):
             with pytest.raises(TransportError, match="cannot open"):
@@ -78,7 +67,7 @@ def test_only_the_secret_flies_the_arena(tmp_path, arena_ports):
                              wait=1.0)
         peer = _raw_peer(zenoh)  # a peer's session opens even without a link: it is alone
         rogue = open_session(connect=[zenoh], secret=secret, role="fcc")  # wrong role
-        strangers = [s for s in (peer, rogue) if s is not None]
+        strangers.extend(s for s in (peer, rogue) if s is not None)
         for who, s in (("peer", peer), ("rogue", rogue)):
             if s is not None:
                 s.declare_subscriber(keys.truth_key("antx"), count(who))
@@ -108,10 +97,5 @@ def test_only_the_secret_flies_the_arena(tmp_path, arena_ports):
         assert err < 0.10
         link.command(cmds.Land())
         assert until(link, lambda: not link.flying(), 20.0)
-    finally:
-        for s in strangers:
-            s.close()
-        node.close()
-        launcher.stop()
-    hub_log = (tmp_path / "mocap.log").read_text()
+    hub_log = (tmp_path / "run" / "mocap.log").read_text()
     assert "Traceback" not in hub_log

@@ -12,16 +12,13 @@ import struct
 import numpy as np
 import pytest
 
-from gcs.arena import load_arena
-from gcs.launcher import Launcher
-from gcs.process import GcsNode, ZenohLink
 from learnfly import commands as cmds
 from learnfly import keys
 from learnfly import messages as msg
 from learnfly.intake import DROPS
 from learnfly.payloads import TRUTH, PayloadError, decode, encode
 from learnfly.transport import open_session
-from tests.sim_wait import until
+from tests.arena_kit import hovering
 
 SPEED = 1.0  # free-running: at 2 the FCU failed safe once with two CPU hogs beside the suite
 HOVER = np.array([0.0, 0.0, -2.0])
@@ -87,53 +84,38 @@ def _guard_flags(status) -> int:
     return sum(status.get("pose_guard", {}).get("flags", {}).values())
 
 
+def _attack(node, link, launcher, attacker) -> tuple[float, list]:
+    """Each hostile message of the table from ``attacker`` while hovering: (the hover
+    deviation before, one row per message)."""
+    link.advance(1.0)
+    _, p = link.frames_since(link.now() - 2.0)
+    base = float(np.max(np.linalg.norm(p - HOVER, axis=1)))
+    rows = []
+    for name, key, payload, where in HOSTILE:
+        before = (_fcc_drops(node.status), _guard_flags(node.status), DROPS.total)
+        t0 = link.now()
+        attacker.put(key, payload(t0))
+        link.advance(1.5)
+        st = node.status
+        after = (_fcc_drops(st), _guard_flags(st), DROPS.total)
+        _, p = link.frames_since(t0)
+        dev = float(np.max(np.linalg.norm(p - HOVER, axis=1)))
+        counted = {"fcc": after[0] - before[0], "guard": after[1] - before[1],
+                   "gcs": after[2] - before[2]}
+        rows.append((name, node.status_time - t0, st.get("state"), st.get("fcu_mode"),
+                     dev, counted[where], where, len(p)))
+        launcher.check()  # every process alive
+    return base, rows
+
+
 @pytest.mark.timeout(240)
 def test_single_hostile_messages_while_hovering(tmp_path, arena_ports):
-    zenoh = arena_ports.endpoint
-    launcher = Launcher(tmp_path, "antx", speed=SPEED, **arena_ports.launcher_kw())
-    node = GcsNode(load_arena("flyart"), "antx", speed=SPEED, connect=[zenoh])
-    rows = []
-    attacker = None
-    try:
-        launcher.start()
-        node.start()
-        for _ in range(60):
-            if node.wait_for_vehicle(1.0):
-                break
-            launcher.check()
-        assert node.wait_for_vehicle(1.0), "no truth / FCC status from the processes"
-        link = ZenohLink(node)
-        link.advance(1.0)
-        link.command(cmds.Arm())
-        assert until(link, link.armed, 10.0)
-        link.command(cmds.Takeoff(altitude=2.0))
-        assert until(link, lambda: link.flying() and link.mode() == "AUTO_LOITER", 20.0)
-        link.command(cmds.Goto(position=HOVER.tolist(), yaw=0.0))
-        link.advance(8.0)
-        assert link.mode() == "OFFBOARD"
-        attacker = open_session(connect=[zenoh])  # a foreign session: no secret needed here
-        link.advance(1.0)
-        _, p = link.frames_since(link.now() - 2.0)
-        base = float(np.max(np.linalg.norm(p - HOVER, axis=1)))
-        for name, key, payload, where in HOSTILE:
-            before = (_fcc_drops(node.status), _guard_flags(node.status), DROPS.total)
-            t0 = link.now()
-            attacker.put(key, payload(t0))
-            link.advance(1.5)
-            st = node.status
-            after = (_fcc_drops(st), _guard_flags(st), DROPS.total)
-            _, p = link.frames_since(t0)
-            dev = float(np.max(np.linalg.norm(p - HOVER, axis=1)))
-            counted = {"fcc": after[0] - before[0], "guard": after[1] - before[1],
-                       "gcs": after[2] - before[2]}
-            rows.append((name, node.status_time - t0, st.get("state"), st.get("fcu_mode"),
-                         dev, counted[where], where, len(p)))
-            launcher.check()  # every process alive
-    finally:
-        if attacker is not None:
+    with hovering(tmp_path, arena_ports, HOVER, SPEED) as (node, link, launcher):
+        attacker = open_session(connect=[arena_ports.endpoint])  # foreign: no secret needed
+        try:
+            base, rows = _attack(node, link, launcher, attacker)
+        finally:
             attacker.close()
-        node.close()
-        launcher.stop()
     print(f"\nhover deviation before the attack: {100 * base:.1f} cm")
     print(f"{'hostile message':30s} {'status age':>10s} {'fcc state':>9s} {'fcu mode':>9s} "
           f"{'max dev':>8s} {'counted':>8s} (where)  frames")

@@ -25,6 +25,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 from gcs.flightlog import read_log  # noqa: E402
+from tests.arena_kit import alive  # noqa: E402
 from tests.ports import ArenaPorts  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
@@ -90,17 +91,6 @@ def _drain(mav) -> None:
 CHILDREN = ("fcc", "fcu_sim", "mocap")
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
-
-
 def _cleanup(run: Path, proc) -> None:
     if proc.poll() is None:
         proc.kill()
@@ -153,9 +143,9 @@ def test_kill_gcs_mid_flight_fcc_holds_then_lands(tmp_path):
         # the orphans (--parent-pid) exit by themselves once the vehicle is down
         pids = json.loads((run / "pids.json").read_text())
         end = time.monotonic() + 30.0
-        while time.monotonic() < end and any(_alive(pids[n]) for n in CHILDREN):
+        while time.monotonic() < end and any(alive(pids[n]) for n in CHILDREN):
             time.sleep(0.2)
-        left = [n for n in CHILDREN if _alive(pids[n])]
+        left = [n for n in CHILDREN if alive(pids[n])]
         print(f"after the landing, still running: {left} ({time.monotonic() - t_landed:.1f} s "
               f"of wall after the disarmed heartbeat, {time.monotonic() - t_killed:.1f} s "
               "after the kill)")

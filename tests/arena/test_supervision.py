@@ -20,22 +20,11 @@ from pathlib import Path
 
 import pytest
 
+from tests.arena_kit import alive
 from tests.ports import ArenaPorts
 
 REPO = Path(__file__).resolve().parents[2]
 CHILDREN = ("mocap", "fcu_sim", "fcc")
-
-
-def alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    # a zombie of ours is dead too (reaped by nobody until the test ends)
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
 
 
 def read_until(proc, text: str, timeout: float, lines: list[str]) -> float | None:

@@ -3,48 +3,28 @@ take off on mocap only, hover 20 s, fly the eight-shape once through the FCC's t
 20 Hz, land; the MCAP holds every channel at its rate."""
 
 import math
+from contextlib import closing
 
 import numpy as np
 import pytest
 
-from gcs.arena import load_arena
 from gcs.flightlog import FlightLog, read_log
-from gcs.launcher import Launcher
 from gcs.learning.metrics import e_pos
-from gcs.process import GcsNode, ZenohLink
 from learnfly import commands as cmds
 from learnfly.trajectory import EightShape
+from tests.arena_kit import hovering
 from tests.sim_wait import until
 
 SPEED = 2.0
 
 
-
 @pytest.mark.timeout(240)
 def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, arena_ports):
-    zenoh = arena_ports.endpoint
     flog = FlightLog(tmp_path).open()
-    launcher = Launcher(tmp_path, "antx", speed=SPEED, **arena_ports.launcher_kw())
-    node = GcsNode(load_arena("flyart"), "antx", speed=SPEED, flightlog=flog, connect=[zenoh])
-    try:
-        launcher.start()
-        node.start()
-        for _ in range(60):
-            if node.wait_for_vehicle(1.0):
-                break
-            launcher.check()  # a child that died says why
-        assert node.wait_for_vehicle(1.0), "no truth / FCC status from the processes"
-        link = ZenohLink(node)
-        link.advance(1.0)
-        link.command(cmds.Arm())
-        assert until(link, link.armed, 10.0)
-        link.command(cmds.Takeoff(altitude=2.0))
-        assert until(link, lambda: link.flying() and link.mode() == "AUTO_LOITER", 20.0)
-        ref = EightShape()
-        start = ref.start
-        link.command(cmds.Goto(position=start.tolist(), yaw=0.0))
-        link.advance(8.0)
-        assert link.mode() == "OFFBOARD"
+    ref = EightShape()
+    start = ref.start
+    with closing(flog), hovering(tmp_path, arena_ports, start, SPEED,
+                                 flightlog=flog) as (_, link, _):
         t0 = link.now()
         link.advance(20.0)
         t, p = link.frames_since(t0)
@@ -66,10 +46,6 @@ def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, arena_ports)
         assert 0.3 < err < 1.2  # the closed loop of eq. (9.12) lags the eight (~0.8 m)
         link.command(cmds.Land())
         assert until(link, lambda: not link.flying(), 20.0)
-    finally:
-        node.close()
-        launcher.stop()
-        flog.close()
     log = read_log(tmp_path / "run.mcap")
     assert log.complete
     rates = {"/world/antx/truth": 240, "/mocap/antx/pose": 90, "/fcc/antx/setpoint": 18,
