@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev,cluster]'
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev,cluster,mocap]'
 	touch $(STAMP)
 
 demo: $(STAMP)

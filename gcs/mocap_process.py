@@ -148,6 +148,17 @@ def _wait_orphan(node: MocapNode, parent: ParentWatch | None, stop: threading.Ev
                 return
 
 
+def _real_source(a: argparse.Namespace):
+    """The hub fed by a real mocap system (gcs.mocap_source)."""
+    from gcs.mocap_source import MocapSourceError, RealMocapNode, SourceOptions
+
+    if a.lockstep:
+        raise MocapSourceError("--lockstep needs the emulator: a real mocap system runs on "
+                               "its own clock")
+    opts = SourceOptions.parse(a.source, a.source_opt, a.source_frame, a.source_body)
+    return RealMocapNode(opts, a.listen or [DEFAULT_ENDPOINT], resolve(a.secret)).start()
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="gcs mocap", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -161,6 +172,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lockstep", action="store_true",
                    help="lockstep with the arena: a done mark after each truth sample's poses "
                         "(docs/contracts.md)")
+    p.add_argument("--source", default="emulator", metavar="emulator|motioncapture:TYPE",
+                   help="where the poses come from: the camera emulator on fcu-sim's truth "
+                        "(default), or a real system through the motioncapture package, "
+                        "e.g. motioncapture:optitrack (docs/arena.md)")
+    p.add_argument("--source-opt", action="append", default=[], metavar="KEY=VALUE",
+                   help="motioncapture connect option, e.g. hostname=10.0.0.2 (repeatable)")
+    p.add_argument("--source-frame", default="ned", choices=("ned", "nwu", "enu"),
+                   help="the real system's world/body axes: ned/FRD, nwu/FLU or enu/FLU")
+    p.add_argument("--source-body", action="append", default=[], metavar="NAME=BODY",
+                   help="publish the system's rigid body NAME as arena body BODY")
     add_parent_option(p)
     add_secret_option(p)
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
@@ -168,9 +189,12 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=a.log_level, stream=sys.stderr,
                         format="%(asctime)s mocap %(levelname)s %(message)s")
     try:
-        node = MocapNode(load_arena(a.arena), a.listen or [DEFAULT_ENDPOINT], a.seed,
-                         a.vehicle, lockstep=a.lockstep, secret=resolve(a.secret)).start()
-    except (ConfigError, TransportError, ArenaSecretError) as exc:
+        if a.source != "emulator":
+            node = _real_source(a)
+        else:
+            node = MocapNode(load_arena(a.arena), a.listen or [DEFAULT_ENDPOINT], a.seed,
+                             a.vehicle, lockstep=a.lockstep, secret=resolve(a.secret)).start()
+    except (ConfigError, TransportError, ArenaSecretError, ValueError) as exc:
         print(f"gcs mocap: {exc}", file=sys.stderr)
         return 2
     stop = threading.Event()
