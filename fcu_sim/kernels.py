@@ -23,16 +23,19 @@ Argument groups (tuples of arrays, built by :meth:`Autopilot.kernel_args`):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from fcu_sim.control.allocation import allocate_with_priorities, thrust_curve_inverse
-from fcu_sim.control.attitude import attitude_rate_setpoint
-from fcu_sim.control.filters import lp2p_apply
+from fcu_sim.control.attitude import attitude_rate_setpoint, thrust_to_attitude
+from fcu_sim.control.filters import derivative_lp1p, lp2p_apply
+from fcu_sim.control.position import position_control_checked
 from fcu_sim.control.rate import rate_update
-from fcu_sim.estimator import attitude_predict
+from fcu_sim.estimator import attitude_predict, position_fuse, position_predict, yaw_pull
 from fcu_sim.physics.quadrotor import rk4_inplace
-from fcu_sim.physics.rotation import quat_to_dcm
+from fcu_sim.physics.rotation import quat_to_dcm, quat_to_euler
 from fcu_sim.physics.sensors import imu_sample
 
 (CMD_ACTIVE, CMD_LANDED, CMD_BODY_RATE, CMD_YAWSPEED_FF, CMD_THRUST, CMD_THR_MDL_FAC,
@@ -114,3 +117,154 @@ def advance(tick, end, inner_period, dt, body, v_prev, gravity, omega_max, imu, 
         on_ground = 1 if og else 0
         tick += 1
     return tick, on_ground
+
+
+# ---- the batched vehicle (fcu_sim.batch) ------------------------------------------------
+# One member's position loop and vision path, in compiled code, over the same functions the
+# Python face runs (Autopilot.outer_update, Estimator.fuse_position, PositionSensor.poll).
+
+SP_COLS = 11  # a set-point row: position (3), velocity (3), acceleration (3), yaw, yawspeed
+EV_MASK_X, EV_MASK_Y, EV_MASK_Z, EV_YAW_ON, EV_VAR, EV_POS_STD, EV_YAW_STD = range(7)
+STATUS_DONE, STATUS_VISION_REFILL, STATUS_IMU_REFILL = range(3)
+
+
+@njit(cache=True)
+def vision_poll(xb, noise, vidx, pend, npend, ev, q_est, yaw_aligned, x_kf, P):
+    """A vision poll at a capture tick (:meth:`PositionSensor.poll` with a latency of
+    ``pend.shape[0]`` capture periods) and the fusion of the delivered fix
+    (:meth:`Estimator.fuse_position`, source 'vision'). The caller checks ``vidx`` < block."""
+    i = vidx[0]
+    yaw = quat_to_euler(xb[6:10])[2]
+    s = np.empty(4)
+    for a in range(3):
+        s[a] = xb[a] + ev[EV_POS_STD] * noise[i, a]
+    s[3] = yaw + ev[EV_YAW_STD] * noise[i, 3]
+    vidx[0] = i + 1
+    d = pend.shape[0]
+    if d > 0:
+        if npend[0] < d:  # the first fixes are still in flight
+            pend[npend[0]] = s
+            npend[0] += 1
+            return
+        out = pend[0].copy()
+        for j in range(d - 1):
+            pend[j] = pend[j + 1]
+        pend[d - 1] = s
+        s = out
+    if ev[EV_YAW_ON] != 0.0 and math.isfinite(s[3]):  # Estimator.fuse_yaw
+        gain = min(1.0, 2.0 * 0.02) if yaw_aligned[0] != 0.0 else 1.0
+        yaw_pull(q_est, s[3], gain)
+        yaw_aligned[0] = 1.0
+    mask = np.empty(3, dtype=np.bool_)
+    mask[0], mask[1], mask[2] = ev[EV_MASK_X] != 0.0, ev[EV_MASK_Y] != 0.0, ev[EV_MASK_Z] != 0.0
+    position_fuse(x_kf, P, s[:3].copy(), mask, ev[EV_VAR])
+
+
+@njit(cache=True)
+def position_step(sp, outer_dt, est, kf, pc, att, rc, cmd):
+    """One position-loop tick of :meth:`Autopilot.outer_update` in OFFBOARD with the
+    trajectory set-point row ``sp`` (:data:`SP_COLS`): position prediction, the velocity
+    derivative filter, the position control, the thrust -> attitude set-point.
+
+    ``kf = (x, P, F, B, Q)``, ``pc = (prev_vel, lpf_alpha[1], lpf_state, gains (4, 3) =
+    Kp, Kv, Ki, Kd, limits, vel_int)``. Returns False when the thrust is not finite (the
+    vehicle goes idle, as the Python face does)."""
+    q, _, _, acc_ned, acc = est
+    x, P, F, B, Q = kf
+    prev_vel, alpha, lpf_state, g, limits, vel_int = pc
+    if acc[3] != 0.0:
+        position_predict(x, P, F, B, Q, acc, acc_ned)
+    pos = x[:, 0].copy()
+    vel = x[:, 1].copy()
+    vel_dot = derivative_lp1p(vel, prev_vel, alpha[0], lpf_state, outer_dt)
+    dt = min(max(outer_dt, 0.002), 0.04)  # PX4 clamps dt to 2-40 ms
+    thr, _, _, ok = position_control_checked(sp[0:3].copy(), sp[3:6].copy(), sp[6:9].copy(),
+                                             pos, vel, vel_dot, dt, g[0], g[1], g[2], g[3],
+                                             limits, vel_int)
+    q_sp = att[2]
+    if not ok:  # Autopilot._go_idle
+        cmd[CMD_ACTIVE] = 0.0
+        cmd[CMD_THRUST] = 0.0
+        vel_int[:] = 0.0
+        rc[6][:] = 0.0
+        q_sp[:] = q
+        return False
+    yaw_sp = sp[9] if math.isfinite(sp[9]) else quat_to_euler(q)[2]
+    q_d, thrust = thrust_to_attitude(thr, yaw_sp)
+    q_sp[:] = q_d
+    cmd[CMD_ACTIVE] = 1.0
+    cmd[CMD_THRUST] = thrust
+    cmd[CMD_YAWSPEED_FF] = sp[10]
+    return True
+
+
+@njit(cache=True)
+def fly(tick, end, done, on_ground, periods, dt, gravity, omega_max, body, v_prev, imu, est,
+        rc, att, alloc, cmd, out, kf, pc, vision, stream, sp0, sp_timing):
+    """One batch member from ``tick`` to ``end``: at each tick the Python face's events
+    (vision poll and fusion at the capture ticks, then the position loop at the outer
+    ticks with the set-point delivered last), then :func:`advance` up to the next event.
+
+    ``periods = (inner, outer, vision)`` in ticks; ``vision = (noise (256, 4), index,
+    pending (d, 4), n_pending, ev (7), yaw_aligned)``; ``stream`` (M, SP_COLS) holds the
+    set-points sent every ``sp_timing[1]`` ticks from tick ``sp_timing[0]`` and delivered
+    ``sp_timing[2]`` ticks later (``sp0`` before the first). ``done[0]`` is the tick whose
+    events already ran. Returns ``(tick, status)`` with a ``STATUS_*``: done, or stopped
+    for a noise refill."""
+    inner_p, outer_p, vis_p = periods[0], periods[1], periods[2]
+    vnoise, vidx, pend, npend, ev, yaw_aligned = vision
+    q_est = est[0]
+    x_kf, P = kf[0], kf[1]
+    xb = body[0]
+    sp_start, sp_period, sp_delay = sp_timing[0], sp_timing[1], sp_timing[2]
+    while tick < end:
+        if done[0] != tick:
+            if tick % vis_p == 0:
+                if vidx[0] >= vnoise.shape[0]:
+                    return tick, STATUS_VISION_REFILL
+                vision_poll(xb, vnoise, vidx, pend, npend, ev, q_est, yaw_aligned, x_kf, P)
+            if tick % outer_p == 0:
+                since = tick - sp_start - sp_delay
+                if since >= 0 and stream.shape[0] > 0:
+                    sp = stream[min(since // sp_period, stream.shape[0] - 1)]
+                else:
+                    sp = sp0
+                position_step(sp, outer_p * dt, est, kf, pc, att, rc, cmd)
+            done[0] = tick
+        nxt = min(end, (tick // vis_p + 1) * vis_p, (tick // outer_p + 1) * outer_p)
+        reached, og = advance(tick, nxt, inner_p, dt, body, v_prev, gravity, omega_max, imu,
+                              est, rc, att, alloc, cmd, out)
+        if og >= 0:
+            on_ground[0] = og
+        tick = reached
+        if reached < nxt:
+            return tick, STATUS_IMU_REFILL
+    return tick, STATUS_DONE
+
+
+@njit(parallel=True, cache=True)
+def fly_batch(ticks, end, done, on_ground, status, periods, dt, gravity, omega_max, body,
+              v_prev, imu, est, rc, att, alloc, cmd, out, kf, pc, vision, stream, sp0,
+              sp_timing, active):
+    """:func:`fly` for every member ``k`` with ``active[k]``, in parallel over the cores
+    (numba ``prange``); every array has the member as its first axis (structure of
+    arrays), ``gravity`` and ``omega_max`` too. Updates ``ticks`` and ``status``."""
+    for k in prange(ticks.shape[0]):
+        if not active[k]:
+            continue
+        b = (body[0][k], body[1][k], body[2][k], body[3][k], body[4][k], body[5][k])
+        im = (imu[0][k], imu[1][k], imu[2][k], imu[3][k], imu[4][k])
+        es = (est[0][k], est[1][k], est[2][k], est[3][k], est[4][k])
+        r = (rc[0][k], rc[1][k], rc[2][k], rc[3][k], rc[4][k], rc[5][k], rc[6][k])
+        a = (att[0][k], att[1][k], att[2][k], att[3][k])
+        al = (alloc[0][k], alloc[1][k], alloc[2][k])
+        o = (out[0][k], out[1][k])
+        f = (kf[0][k], kf[1][k], kf[2][k], kf[3][k], kf[4][k])
+        p = (pc[0][k], pc[1][k], pc[2][k], pc[3][k], pc[4][k], pc[5][k])
+        v = (vision[0][k], vision[1][k], vision[2][k], vision[3][k], vision[4][k],
+             vision[5][k])
+        t, s = fly(ticks[k], end, done[k], on_ground[k], periods, dt, gravity[k],
+                   omega_max[k], b, v_prev[k], im, es, r, a, al, cmd[k], o, f, p, v,
+                   stream[k], sp0[k], sp_timing)
+        ticks[k] = t
+        status[k] = s
