@@ -27,9 +27,12 @@ parameter changes mid-run and the estimator's validity flags. See docs/performan
 from __future__ import annotations
 
 import math
+import os
+import threading
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from fcu_sim import kalman, kernels
@@ -39,6 +42,14 @@ from fcu_sim.harness import Simulation
 from fcu_sim.physics.sensors import NOISE_BLOCK, PositionSensor
 from fcu_sim.vehicle import Vehicle, load_vehicle
 from learnfly.px4 import NavState, ParamError
+
+# A process that ran a parallel kernel on GNU OpenMP cannot fork (run_map's process pool,
+# Dask's nanny): numba would pick it when present. "forksafe" picks TBB if installed, else
+# the built-in workqueue, which is not thread-safe: _KERNEL_LOCK serialises the batch
+# kernel between Python threads (one call already uses every core).
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "forksafe"
+_KERNEL_LOCK = threading.Lock()
 
 _STATE_GROUPS = ("body", "v_prev", "imu", "est", "rc", "att", "alloc", "cmd", "out", "kf",
                  "pc", "vision")
@@ -290,12 +301,12 @@ class Batch:
             threads: int | None = None) -> np.ndarray | None:
         """Advance every member by ``seconds``; with ``record_every`` return the true
         states (N, S, 17) sampled after each ``record_every`` (a whole number of ticks).
-        ``threads`` caps the numba threads (default: all cores)."""
+        ``threads`` caps the numba threads (default: all cores, at most one per member)."""
         if not (math.isfinite(seconds) and seconds >= 0):
             raise ValueError(f"Batch.run: seconds = {seconds}, must be >= 0")
-        if threads is not None:
-            import numba
-            numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+        # no more threads than members: a lone member runs faster on one
+        cap = numba.config.NUMBA_NUM_THREADS if threads is None else int(threads)
+        numba.set_num_threads(max(1, min(cap, self.n, numba.config.NUMBA_NUM_THREADS)))
         end = self.tick + round(seconds / self.dt)
         if record_every is None:
             self._run_to(end)
@@ -315,11 +326,12 @@ class Batch:
         status = np.zeros(self.n, dtype=np.int64)
         active = np.ones(self.n, dtype=np.bool_)
         while active.any():
-            kernels.fly_batch(ticks, end, self._done, self.on_ground, status, self.periods,
-                              self.dt, self.gravity, self.omega_max, g["body"], g["v_prev"],
-                              g["imu"], g["est"], g["rc"], g["att"], g["alloc"], g["cmd"],
-                              g["out"], g["kf"], g["pc"], g["vision"], self.stream, self.sp0,
-                              self.sp_timing, active)
+            with _KERNEL_LOCK:
+                kernels.fly_batch(ticks, end, self._done, self.on_ground, status, self.periods,
+                                  self.dt, self.gravity, self.omega_max, g["body"], g["v_prev"],
+                                  g["imu"], g["est"], g["rc"], g["att"], g["alloc"], g["cmd"],
+                                  g["out"], g["kf"], g["pc"], g["vision"], self.stream, self.sp0,
+                                  self.sp_timing, active)
             for k in np.flatnonzero(active & (status == kernels.STATUS_IMU_REFILL)):
                 noise, index = g["imu"][0][k], g["imu"][1][k]
                 rng = self._refill.imu_rng[k]

@@ -157,3 +157,13 @@ def test_chunks_through_run_map_equal_one_batch():
     assert whole["states"].shape == (4, 20, 17)
     assert whole["seeds"] == list(seeds)
     assert whole["vehicle_seconds"] == 8.0
+
+
+def test_chunks_in_a_process_pool_equal_the_local_map():
+    specs = [ChunkSpec("antx", (s,), seconds=0.5, mass=(m,), record_every=0.25)
+             for s, m in ((21, 0.9), (22, 1.2))]
+    local = run_map(fly_chunk, specs, workers=1)
+    pooled = run_map(fly_chunk, specs, workers=2)
+    for a, b in zip(local, pooled, strict=True):
+        assert np.array_equal(a["states"], b["states"])
+    assert not np.array_equal(local[0]["x"], local[1]["x"])  # another body, another flight
