@@ -8,7 +8,6 @@ import pytest
 from fcu_sim.batch import Batch, ChunkSpec, fly_chunk
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.harness import Simulation
-from fcu_sim.physics.sensors import NOISE_BLOCK
 from learnfly.parallel import run_map
 from learnfly.px4 import NavState
 
@@ -67,6 +66,7 @@ def test_members_fly_as_the_single_vehicle_harness_bit_for_bit():
         streams.append(circle(a.estimate.position, seconds, radius=1.0 + seed / 10))
         solo.append(alone(a, streams[-1], seconds))
         packed.append(b)
+    before = packed[0].body.x.copy()
     batch = Batch.from_simulations(packed)
     batch.set_stream(np.array(streams), PERIOD)
     rec = batch.run(seconds, record_every=0.01)
@@ -75,7 +75,7 @@ def test_members_fly_as_the_single_vehicle_harness_bit_for_bit():
         diff = np.abs(rec[k] - solo[k]).max()
         assert diff == 0.0, f"member {k}: {diff:g}"  # held tolerance: bit for bit
     assert np.ptp(rec[:, -1, 0]) > 0.1  # the members flew their own circles
-    assert packed[0].imu.index[0] < NOISE_BLOCK  # the state was copied, not shared
+    assert np.array_equal(packed[0].body.x, before)  # the state was copied, not shared
 
 
 def test_heterogeneous_parameters_change_the_trajectories():
