@@ -114,6 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--no-geofence", action="store_true", help="disable the geofence")
     g.add_argument("--name", default=None, help="vehicle name in Zenoh keys (default: "
                    "the vehicle, with _N appended for instance N > 0)")
+    g.add_argument("--log-dir", default=None, metavar="DIR|none",
+                   help="onboard ULog files, one per arming, served by the MAVLink log "
+                        "protocol (default: <tmp>/fcu-sim-<sysid>/log; none: no log)")
     m = p.add_argument_group("MAVLink (UDP on 127.0.0.1)")
     m.add_argument("--sysid", type=int, default=None, help="MAVLink system id (default 1+i)")
     m.add_argument("--api-port", type=int, default=None,

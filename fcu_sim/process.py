@@ -27,6 +27,7 @@ from fcu_sim.mavlink.endpoint import Endpoint, EndpointConfig
 from fcu_sim.mavlink.link import LinkError, UdpLink
 from fcu_sim.mavlink.signing import SigningKeyError, load_key
 from fcu_sim.telemetry_digest import digest
+from fcu_sim.ulog_recorder import default_log_dir
 from fcu_sim.zenoh_out import ZenohOut
 from learnfly import lockstep as ls
 from learnfly.px4 import LandedState
@@ -117,7 +118,9 @@ class FcuSimProcess:
             link.open()
             log.info("%s link: bound udp %s:%d, sending to %s:%d%s", link.name,
                      *link.bind_addr, *link.remote, " (signed)" if link.checker else "")
-        cfg = EndpointConfig(sysid=self.sysid, instance=i, origin=a.origin, vision=a.vision)
+        log_dir = None if a.log_dir == "none" else a.log_dir or default_log_dir(self.sysid)
+        cfg = EndpointConfig(sysid=self.sysid, instance=i, origin=a.origin, vision=a.vision,
+                             log_dir=None if log_dir is None else str(log_dir))
         self.endpoint = Endpoint(self.sim, cfg, {n: lk.kind for n, lk in self.links.items()})
         if not a.no_zenoh:
             connect = a.zenoh_connect if a.zenoh_connect is not None else \
@@ -298,6 +301,8 @@ class FcuSimProcess:
 
     def close(self) -> None:
         self.stop = True
+        if self.endpoint is not None:
+            self.endpoint.close()
         for link in self.links.values():
             link.close()
         if self.lockstep is not None:

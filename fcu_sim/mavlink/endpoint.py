@@ -14,15 +14,17 @@ from __future__ import annotations
 import math
 from collections import Counter, deque
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from fcu_sim.mavlink import ftp, mission_protocol, modes, offboard, services
+from fcu_sim.mavlink import ftp, log_protocol, mission_protocol, modes, offboard, services
 from fcu_sim.mavlink.commands import run_command, set_mode
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from fcu_sim.mavlink.streams import StreamSchedule
 from fcu_sim.mavlink.telemetry import TelemetryBuilder
+from fcu_sim.ulog_recorder import FlightRecorder
 from learnfly.px4 import NavState
 
 STATUSTEXT_LEN = 50
@@ -36,6 +38,7 @@ class EndpointConfig:
     instance: int = 0
     origin: GeodeticOrigin = GeodeticOrigin()
     vision: str = "auto"  # "internal" | "mavlink" | "auto" (internal until MAVLink vision)
+    log_dir: str | None = None  # onboard ULog files, one per arming; None: no onboard log
 
     def __post_init__(self):
         if not 1 <= self.sysid <= 255:
@@ -62,6 +65,9 @@ class Endpoint:
                                 lambda t, wall: modes.current_mode(self.sim.commander))
         self.telemetry.register(397, lambda t, wall: services.component_metadata(self, t))
         self.ftp = ftp.FtpServer()
+        log_dir = Path(config.log_dir) if config.log_dir is not None else None
+        self.logs = log_protocol.LogServer(log_dir)
+        self.recorder = FlightRecorder(log_dir) if log_dir is not None else None
         self.counters: Counter[str] = Counter()
         self._last_refusal_text: dict[str, float] = {}
         self.last_param_list: dict[str, float] = {}
@@ -84,11 +90,32 @@ class Endpoint:
                     out.append((name, msg))
         out.extend(self.missions.tick(self, t))
         out.extend(mission_protocol.mission_events(self, t, wall))
+        out.extend(self.logs.tick(self))
+        self._record(t, wall)
         msgs = self.sim.commander.messages
         while msgs:
             severity, text = msgs.popleft()
+            if self.recorder is not None:
+                self.recorder.text(t, severity, text)
             out.extend((None, m) for m in self.statustext(severity, text))
         return out
+
+    def _record(self, t: float, wall: float) -> None:
+        """The onboard log; a log that cannot be written (disk full, no permission) is
+        given up with one event, never stops the autopilot."""
+        if self.recorder is None:
+            return
+        try:
+            self.recorder.update(self.sim, t, wall)
+        except OSError as exc:
+            self.recorder.close()
+            self.recorder = None
+            self.events.append(f"onboard log stopped: {exc}")
+
+    def close(self) -> None:
+        """Close the onboard log being written (the shell's exit)."""
+        if self.recorder is not None:
+            self.recorder.close()
 
     def statustext(self, severity: int, text: str) -> list:
         """STATUSTEXT, in 50-character chunks with an id when longer (MAVLink 2)."""
@@ -220,6 +247,7 @@ class Endpoint:
 _HANDLERS = {
     **services.HANDLERS,
     **mission_protocol.HANDLERS,
+    **log_protocol.HANDLERS,
     **offboard.HANDLERS,
     "FILE_TRANSFER_PROTOCOL": ftp.on_file_transfer_protocol,
     "COMMAND_LONG": Endpoint.on_command_long,

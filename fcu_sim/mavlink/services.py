@@ -1,7 +1,7 @@
 """The endpoint's MAVLink services that do not fly the vehicle: PING and TIMESYNC, the
-parameter protocol, COMPONENT_METADATA, the log protocol (no logs), SET_GPS_GLOBAL_ORIGIN
-and SETUP_SIGNING (ignored); the mission protocol is :mod:`.mission_protocol`, MAVLink
-FTP :mod:`.ftp`. Handlers of
+parameter protocol, COMPONENT_METADATA, SET_GPS_GLOBAL_ORIGIN and SETUP_SIGNING
+(ignored); the mission protocol is :mod:`.mission_protocol`, MAVLink FTP :mod:`.ftp`, the
+log protocol :mod:`.log_protocol`. Handlers of
 :class:`fcu_sim.mavlink.endpoint.Endpoint`: ``handler(ep, msg, link, t, wall) -> Out``,
 PX4's rules (``docs/fcu_sim.md``).
 """
@@ -103,21 +103,6 @@ def component_metadata(ep: Endpoint, t: float):
                                     ftp.GENERAL_URI)
 
 
-def on_log_request_list(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """LOG_REQUEST_LIST: fcu-sim writes no onboard log (the GCS records the MCAP), so the
-    answer is PX4's for an empty log directory: one LOG_ENTRY with num_logs = 0."""
-    if not ep.for_us(msg):
-        return []
-    return [(link, mav.MAVLink_log_entry_message(0, 0, 0, 0, 0))]
-
-
-def on_log_request_data(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    """LOG_REQUEST_DATA of a log that does not exist: LOG_DATA with count 0 (PX4)."""
-    if not ep.for_us(msg):
-        return []
-    return [(link, mav.MAVLink_log_data_message(msg.id, msg.ofs, 0, [0] * 90))]
-
-
 # -- the geodetic origin
 def on_set_gps_global_origin(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
     """SET_GPS_GLOBAL_ORIGIN: a new origin of the local frame while on the ground (EKF2
@@ -147,8 +132,6 @@ HANDLERS = {
     "PARAM_REQUEST_LIST": on_param_request_list,
     "PARAM_REQUEST_READ": on_param_request_read,
     "PARAM_SET": on_param_set,
-    "LOG_REQUEST_LIST": on_log_request_list,
-    "LOG_REQUEST_DATA": on_log_request_data,
     "SETUP_SIGNING": on_setup_signing,
     "SET_GPS_GLOBAL_ORIGIN": on_set_gps_global_origin,
 }

@@ -31,7 +31,9 @@ class FcuSim:
         self.instance = instance
         self.ports = ArenaPorts.probe()
         own_gcs = "--gcs-port" in args or any(a.startswith("--gcs-port=") for a in args)
-        self.args = self.ports.fcu_args(gcs=not own_gcs) + args
+        own_log = any(a == "--log-dir" or a.startswith("--log-dir=") for a in args)
+        log_dir = [] if own_log else ["--log-dir", str(log_path.parent / f"ulog_{instance}")]
+        self.args = self.ports.fcu_args(gcs=not own_gcs) + log_dir + args
         self.log_path = log_path
         self.proc: subprocess.Popen | None = None
 
