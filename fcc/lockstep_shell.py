@@ -30,7 +30,9 @@ from learnfly import commands as cmds
 from learnfly import keys
 from learnfly import lockstep as ls
 from learnfly import messages as msg
+from learnfly.arena_secret import resolve
 from learnfly.clock import SimClock
+from learnfly.command_auth import CommandVerifier
 from learnfly.commands import CommandError
 from learnfly.supervision import OrphanExit, ParentWatch
 from learnfly.transport import open_session
@@ -52,6 +54,8 @@ class LockstepFcc:
 
     def __init__(self, core: FccCore, args, stop: threading.Event):
         self.core, self.a, self.stop = core, args, stop
+        self.secret = resolve(args.secret)
+        self.auth = CommandVerifier(self.secret) if self.secret is not None else None
         self.clock = SimClock(1.0)
         self.commands: queue.Queue = queue.Queue()
         self.frames: queue.Queue = queue.Queue()
@@ -91,6 +95,9 @@ class LockstepFcc:
                 self._cond.notify_all()
 
     def _on_command(self, sample) -> None:
+        if self.auth is not None and not self.auth.accepts(sample, log):
+            return  # a foreign sender: dropped, counted (reason "sender"), and not one of
+            # the GCS's commands that the grant counts
         got = cmds.receive(sample, log, now=self.clock.window_refs)
         if got is not None:
             self.commands.put(got)
@@ -111,9 +118,7 @@ class LockstepFcc:
     def run(self) -> int:
         a = self.a
         veh, body = a.vehicle, a.body or a.vehicle
-        from learnfly.arena_secret import resolve
-
-        session = open_session(connect=a.zenoh_connect, secret=resolve(a.secret), role="fcc")
+        session = open_session(connect=a.zenoh_connect, secret=self.secret, role="fcc")
         subs = [session.declare_subscriber(keys.mocap_key(body), self._on_mocap),
                 session.declare_subscriber(ls.mocap_key(body), self._on_mark),
                 session.declare_subscriber(keys.command_key(veh), self._on_command),

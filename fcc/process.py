@@ -41,6 +41,7 @@ from learnfly import keys
 from learnfly import messages as msg
 from learnfly.arena_secret import ArenaSecretError, add_secret_option, resolve
 from learnfly.clock import SimClock
+from learnfly.command_auth import CommandVerifier
 from learnfly.commands import CommandError
 from learnfly.payloads import PayloadError
 from learnfly.pose_guard import source_of
@@ -65,6 +66,8 @@ class FccProcess:
                                                               args.profile)))
         self.clock = SimClock(args.speed, confirm=3)  # no single first frame sets it
         self.secret = resolve(args.secret)
+        # with the arena secret, only commands with the GCS's MAC are taken (issue 15)
+        self.auth = CommandVerifier(self.secret) if self.secret is not None else None
         self.inbox: queue.Queue = queue.Queue()
         self.stop = threading.Event()
         self._events_logged = 0
@@ -78,6 +81,8 @@ class FccProcess:
         self.inbox.put(("mocap", (m, *source_of(sample))))
 
     def _on_command(self, sample) -> None:
+        if self.auth is not None and not self.auth.accepts(sample, log):
+            return  # a foreign sender: counted in status "dropped" (reason "sender")
         got = cmds.receive(sample, log, now=self.clock.window_refs)  # counted in status "dropped"
         if got is None:
             return

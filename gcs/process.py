@@ -25,6 +25,7 @@ from learnfly import keys
 from learnfly import messages as msg
 from learnfly.arena_secret import resolve
 from learnfly.clock import SimClock
+from learnfly.command_auth import CommandSigner
 from learnfly.intake import DROPS
 from learnfly.pose_guard import PoseGuard, source_of
 from learnfly.records import RecordError, SetpointRecord
@@ -50,6 +51,7 @@ class GcsNode:
                  body: str | None = None, truth_name: str | None = None, secret=None):
         self.arena = arena
         self.secret = resolve(secret)  # a path, else $LEARNFLY_ARENA_SECRET, else open
+        self._signer = CommandSigner(self.secret) if self.secret is not None else None
         self.vehicle = vehicle
         self.truth_name = truth_name or vehicle
         self.body = body or next((b for b, v in arena.bodies.items() if v == vehicle), vehicle)
@@ -237,7 +239,11 @@ class GcsNode:
     # ---- API ------------------------------------------------------------------------
     def command(self, cmd: cmds.Command) -> None:
         t = self.clock.now()
-        self._pub_cmd.put(cmds.encode(t if math.isfinite(t) else 0.0, cmd))
+        payload = cmds.encode(t if math.isfinite(t) else 0.0, cmd)
+        if self._signer is not None:  # the FCC takes only commands with the arena's MAC
+            self._signer.put(self._pub_cmd, keys.command_key(self.vehicle), payload)
+        else:
+            self._pub_cmd.put(payload)
         if self.log is not None and cmd.kind != "heartbeat" and math.isfinite(t):
             with self._lock:
                 self.log.event(t, f"command {cmd.kind}", name="gcs")

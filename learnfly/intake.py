@@ -8,7 +8,8 @@ on its status so that the GCS and the MCAP see what was refused.
 Reasons: ``size`` (payload too large), ``decode`` (not a known schema or not JSON),
 ``range`` (a number non-finite or outside its physical range), ``fields`` (unknown or
 missing fields), ``future`` / ``past`` (time stamp outside the receiver's window),
-``command`` (a typed command that breaks a rule of :mod:`learnfly.commands`), ``spoof``
+``command`` (a typed command that breaks a rule of :mod:`learnfly.commands`), ``sender``
+(a command without the arena GCS's MAC, or a replay: :mod:`learnfly.command_auth`), ``spoof``
 (a mocap frame :class:`learnfly.pose_guard.PoseGuard` flagged, or one of a stream not yet
 consistent again), ``error`` (anything else a decoder raised).
 """
@@ -20,7 +21,8 @@ import threading
 import time
 from collections.abc import Callable
 
-REASONS = ("size", "decode", "range", "fields", "future", "past", "command", "spoof", "error")
+REASONS = ("size", "decode", "range", "fields", "future", "past", "command", "sender", "spoof",
+           "error")
 
 
 class Drops:
