@@ -88,6 +88,10 @@ class FccConfig:
     control_rate_hz: float = 100.0  # set-point rate of the adaptive controllers
     model: VehicleModel | None = None  # what the adaptive controllers believe
     fence: Geofence | None = None  # the arena box: goto / table points outside are refused
+    # vision rate limit on capture times instead of the shell's clock: a shell that forwards
+    # each pose as it arrives (free-running fcc.process) must not hold a frame back for the
+    # jitter of its arrival
+    vision_by_capture: bool = False
 
 
 @dataclass
@@ -249,16 +253,7 @@ class FccCore:
     def step(self, t: float) -> list[Action]:
         actions: list[Action] = []
         self._watch_gcs(t, actions)
-        # vision forwarding: each new frame once, at most vision_rate_hz (a stale pose is
-        # never repeated: without frames the FCU must notice the loss and coast)
-        if self._latest_pose is not None and self._pose_fresh and \
-                self._latest_pose[0] > self._last_vision_capture \
-                and t - self._last_vision_sent >= 1.0 / self.config.vision_rate_hz - 1e-9:
-            tc, p, q = self._latest_pose
-            actions.append(act.VisionPose(tc, p, q))
-            self._last_vision_sent = t
-            self._last_vision_capture = tc
-            self._pose_fresh = False
+        actions.extend(self.vision(t))
         # set-point streaming
         streaming = self.state in ("hold", "goto", "table", "gcs_lost_hold")
         if streaming and self.controller.high_rate:
@@ -281,6 +276,24 @@ class FccCore:
         actions.extend(self._pending)  # offboard after the first set-point of a stream
         self._pending.clear()
         return actions
+
+    def vision(self, t: float) -> list[Action]:
+        """The vision pose to forward now, if any (``step`` calls it; an event-driven shell
+        also calls it after each ``on_mocap``): each new frame once, at most
+        ``vision_rate_hz`` (of ``t``, or of capture time with ``vision_by_capture``). A stale
+        pose is never repeated: without frames the FCU must notice the loss and coast."""
+        if self._latest_pose is None or not self._pose_fresh or \
+                self._latest_pose[0] <= self._last_vision_capture:
+            return []
+        tc, p, q = self._latest_pose
+        since = tc - self._last_vision_capture if self.config.vision_by_capture else \
+            t - self._last_vision_sent
+        if since < 1.0 / self.config.vision_rate_hz - 1e-9:
+            return []
+        self._last_vision_sent = t
+        self._last_vision_capture = tc
+        self._pose_fresh = False
+        return [act.VisionPose(tc, p, q)]
 
     def _control(self, t: float, actions: list[Action]) -> None:
         """An adaptive controller's command for the current position set-point."""

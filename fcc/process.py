@@ -6,7 +6,9 @@
 A thin shell around :class:`fcc.core.FccCore`: it subscribes to its body's mocap poses and
 to the GCS commands, reads the FCU telemetry through MAVSDK, calls ``core.step`` at
 250 Hz of wall time and hands the actions to :class:`fcc.mavsdk_executor.MavsdkExecutor`.
-It publishes its status and every set-point it sent.
+A mocap pose is forwarded to the FCU from its Zenoh callback, as it arrives (issue 14
+item 5: no wait for the loop's next pass). It publishes its status and every set-point it
+sent.
 
 Its clock is sim time (:class:`learnfly.clock.SimClock`): the newest of the mocap capture
 times and the FCU's own telemetry stamps (ATTITUDE / ATTITUDE_QUATERNION ``time_boot_ms``),
@@ -49,6 +51,10 @@ from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
 log = logging.getLogger("fcc")
 LOOP_PERIOD = 0.004  # s of wall time
+# a pose older than this on arrival (s of wall; x --speed in sim time) is a backlog (this
+# process or its link stalled): the callback leaves it to the loop, which forwards the
+# newest only, instead of sending the FCU every stale pose of the backlog
+BACKLOG_WALL = 0.03
 FCU_SILENT_WALL = 3.0  # s of wall without a new FCU stamp: the FCU is gone too
 
 
@@ -62,20 +68,34 @@ class FccProcess:
                                       fence=Geofence.from_arena_file(args.arena)
                                       if args.arena else None,
                                       model=VehicleModel.load(args.model or args.vehicle,
-                                                              args.profile)))
+                                                              args.profile),
+                                      vision_by_capture=not args.lockstep))
         self.clock = SimClock(args.speed, confirm=3)  # no single first frame sets it
         self.secret = resolve(args.secret)
         self.inbox: queue.Queue = queue.Queue()
         self.stop = threading.Event()
         self._events_logged = 0
+        # free-running: a pose is forwarded from its Zenoh callback (no wait for the loop's
+        # next pass); the lock keeps the core and the executor to one thread at a time
+        self._core_lock = threading.Lock()
+        self._fcu: MavsdkExecutor | None = None
 
-    # ---- Zenoh callbacks (other threads: only enqueue) --------------------------------
+    # ---- Zenoh callbacks (other threads: enqueue, or forward a pose under the lock) ----
     def _on_mocap(self, sample) -> None:
         m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.window_refs)
         if m is None:
             return
         self.clock.observe(m["capture_time"])
-        self.inbox.put(("mocap", (m, *source_of(sample))))
+        with self._core_lock:
+            t = self.clock.now()
+            if self._fcu is None or not math.isfinite(t):
+                self.inbox.put(("mocap", (m, *source_of(sample))))  # the loop takes it
+                return
+            self._mocap(t, m, *source_of(sample))
+            if t - m["capture_time"] > BACKLOG_WALL * max(self.args.speed, 1.0):
+                return
+            for action in self.core.vision(t):
+                self._fcu.execute(action)
 
     def _on_command(self, sample) -> None:
         got = cmds.receive(sample, log, now=self.clock.window_refs)  # counted in status "dropped"
@@ -111,7 +131,7 @@ class FccProcess:
                       a.connect_timeout)
             return 3
         tel = Telemetry(system)
-        fcu = MavsdkExecutor(system, on_refused=self.core.events.append)
+        fcu = self._fcu = MavsdkExecutor(system, on_refused=self.core.events.append)
         log.info("FCU connected")
         next_status = 0.0
         parent = ParentWatch(a.parent_pid) if a.parent_pid is not None else None
@@ -128,32 +148,39 @@ class FccProcess:
                     if parent.gone() and self._orphan_done(
                             orphan, parent.pid, time.monotonic() - stamp_wall):
                         break
-                t = self.clock.now()
-                self._drain(t)
-                if math.isfinite(t):
-                    digest = read_fcu(tel)
-                    if digest is not None:
-                        self.core.on_fcu(t, digest)
-                        fcu.on_fcu(digest)
-                    for action in self.core.step(t):
-                        fcu.execute(action)
-                        if isinstance(action, SETPOINTS) and self.core.sent:
-                            pub_sp.put(msg.encode_json(t, self.core.sent[-1].to_dict()))
-                    fcu.tick()
-                    while len(self.core.events) > self._events_logged:
-                        log.info("event: %s", self.core.events[self._events_logged])
-                        self._events_logged += 1
-                    if time.monotonic() >= next_status:
-                        next_status = time.monotonic() + 0.05 / max(a.speed, 1e-3)
-                        pub_status.put(msg.encode_json(t, self.core.status()))
+                digest = read_fcu(tel)
+                with self._core_lock:
+                    t = self.clock.now()
+                    self._drain(t)
+                    if math.isfinite(t):
+                        if digest is not None:
+                            self.core.on_fcu(t, digest)
+                            fcu.on_fcu(digest)
+                        for action in self.core.step(t):
+                            fcu.execute(action)
+                            if isinstance(action, SETPOINTS) and self.core.sent:
+                                pub_sp.put(msg.encode_json(t, self.core.sent[-1].to_dict()))
+                        fcu.tick()
+                        while len(self.core.events) > self._events_logged:
+                            log.info("event: %s", self.core.events[self._events_logged])
+                            self._events_logged += 1
+                        if time.monotonic() >= next_status:
+                            next_status = time.monotonic() + 0.05 / max(a.speed, 1e-3)
+                            pub_status.put(msg.encode_json(t, self.core.status()))
                 time.sleep(LOOP_PERIOD)
         finally:
+            with self._core_lock:
+                self._fcu = None
             fcu.close()
             for s in subs:
                 s.undeclare()
             session.close()
             mavsdk.destroy()
         return 0
+
+    def _mocap(self, t: float, m: dict, source, sn) -> None:
+        self.core.on_mocap(t, m["capture_time"], np.array(m["position"]),
+                           np.array(m["quaternion"]), bool(m["valid"]), source, sn)
 
     def _orphan_done(self, orphan: OrphanExit, pid: int, fcu_silent: float) -> bool:
         """The spawning gcs is gone: the GCS-lost hold and land run as for a lost link;
@@ -178,9 +205,7 @@ class FccProcess:
             except queue.Empty:
                 return
             if kind == "mocap":
-                m, source, sn = m
-                self.core.on_mocap(t, m["capture_time"], np.array(m["position"]),
-                                   np.array(m["quaternion"]), bool(m["valid"]), source, sn)
+                self._mocap(t, *m)
             else:
                 t_sent, cmd = m
                 try:

@@ -3,7 +3,8 @@ QGroundControl and MAVProxy fly.
 
 The shell around the in-process :class:`fcu_sim.harness.Simulation`: it paces sim time at
 ``--speed`` × wall time, polls the MAVLink links and runs the endpoint core every 4 ms of
-sim time (a sim task, so messages act at sim instants), publishes the world truth on
+sim time (a sim task, so messages act at sim instants) and, free-running, at the next
+physics step after a datagram arrives (it waits on the sockets), publishes the world truth on
 Zenoh at 250 Hz and the FCU telemetry at ``--telemetry-hz`` of sim time
 (:mod:`fcu_sim.zenoh_out`), logs on stderr and shuts down cleanly on SIGINT / SIGTERM.
 The options are :mod:`fcu_sim.options`. See ``docs/fcu_sim.md``.
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import select
 import signal
 import sys
 import time
@@ -169,6 +171,18 @@ class FcuSimProcess:
     def _io_tick(self, sim, t: float) -> None:
         wall = time.time()
         ep = self.endpoint
+        self._receive(t, wall)
+        self._send(ep.periodic(t, wall))
+        while ep.events:
+            log.info("%s", ep.events.pop(0))
+        if self.zenoh is not None:
+            self.zenoh.publish_truth(t, sim)
+        if self.lockstep is not None:
+            self.lockstep.exchange(t, round(t * 1e3))
+
+    def _receive(self, t: float, wall: float) -> None:
+        """Handle every message waiting on the links at sim time ``t``."""
+        ep = self.endpoint
         for name, link in self.links.items():
             for msg in link.poll():
                 try:
@@ -179,13 +193,6 @@ class FcuSimProcess:
                         log.exception("handling %s from the %s link", msg.get_type(), name)
                     continue
                 self._send(out)
-        self._send(ep.periodic(t, wall))
-        while ep.events:
-            log.info("%s", ep.events.pop(0))
-        if self.zenoh is not None:
-            self.zenoh.publish_truth(t, sim)
-        if self.lockstep is not None:
-            self.lockstep.exchange(t, round(t * 1e3))
 
     def _telemetry_tick(self, sim, t: float) -> None:
         if self.zenoh.telemetry_ready:
@@ -214,6 +221,7 @@ class FcuSimProcess:
         if self.lockstep is not None:
             self._run_lockstep(end, parent, orphan)
             pacer.start(time.monotonic(), sim.t)  # released: free-running from here on
+        socks = [lk.sock for lk in self.links.values() if lk.sock is not None]
         while not self.stop and sim.t < end - 1e-9:
             now = time.monotonic()
             if parent is not None and now >= next_look:
@@ -235,7 +243,11 @@ class FcuSimProcess:
                                     "runs slower than requested", a.speed, lost, achieved,
                                     pacer.slips)
             else:
-                time.sleep(min(-lag / a.speed, 0.002) if lag < 0 else 0.0005)
+                # wait for the next physics step or a datagram, whichever comes first, and
+                # take a datagram's messages at the next physics step (issue 14 item 5)
+                wait = min(-lag / a.speed, 0.002) if lag < 0 else 0.0005
+                if select.select(socks, [], [], wait)[0]:
+                    self._receive(sim.t, time.time())
         wall = time.monotonic() - wall_start
         cpu = time.process_time() - cpu_start
         sim_time = sim.t - sim_start
@@ -251,9 +263,9 @@ class FcuSimProcess:
         lat = sorted(self.endpoint.vision_latency)
         if lat:
             log.info("summary: vision capture->fusion latency p50 %.1f ms, p99 %.1f ms, max "
-                     "%.1f ms (%d samples, sim time)", 1e3 * lat[len(lat) // 2],
+                     "%.1f ms (%d samples, sim time; min %.1f ms)", 1e3 * lat[len(lat) // 2],
                      1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))], 1e3 * lat[-1],
-                     len(lat))
+                     len(lat), 1e3 * lat[0])
         for link in self.links.values():
             log.info("summary: %s link %s%s", link.name, dict(link.counters),
                      f" signing {link.signing_counters}" if link.checker else "")

@@ -3,7 +3,8 @@ PC, Appendix A), and the arena's Zenoh hub.
 
 It listens on the arena's Zenoh endpoint (the other processes connect to it), subscribes
 to each tracked vehicle's world truth, runs :class:`gcs.mocap.MocapEmulator` on it and
-publishes ``learnfly/mocap/<body>/pose``. Being separate from the GCS, the cameras keep
+publishes ``learnfly/mocap/<body>/pose`` (free-running, each frame when its camera latency
+has elapsed: :mod:`gcs.mocap_timer`). Being separate from the GCS, the cameras keep
 streaming to the drones when the ground station dies, as in the arena.
 """
 
@@ -21,6 +22,7 @@ import numpy as np
 
 from gcs.arena import load_arena
 from gcs.mocap import MocapEmulator, TruthSample
+from gcs.mocap_timer import CameraTimer
 from learnfly import keys
 from learnfly import lockstep as ls
 from learnfly import messages as msg
@@ -59,6 +61,8 @@ class MocapNode:
         # horizon allows up to TRUTH_MAX_SPEED x wall time; none but agreeing stamps start it
         self.clock = SimClock(TRUTH_MAX_SPEED, confirm=3)
         self._lock = threading.Lock()
+        # free-running: frames go out when their camera latency has elapsed (issue 14 item 5)
+        self.camera = None if lockstep else CameraTimer()
 
     def start(self) -> MocapNode:
         self.session = open_session(listen=self.listen, secret=self.secret)
@@ -66,6 +70,8 @@ class MocapNode:
         self.marks = {b: self.session.declare_publisher(ls.mocap_key(b)) for b in self.emulators}
         self.subs = [self.session.declare_subscriber(keys.truth_key(v), self._handler(b))
                      for b, v in self.vehicle_of.items()]
+        if self.camera is not None:
+            self.camera.start()
         log.info("zenoh hub listening on %s; tracking %s at %g Hz", self.listen,
                  ", ".join(f"{b} ({v})" for b, v in self.vehicle_of.items()),
                  self.arena.mocap.rate_hz)
@@ -95,6 +101,9 @@ class MocapNode:
             if self.lockstep:
                 mark.put(ls.encode_mark(t, poses=self.poses[body]))
 
+        if self.camera is not None:
+            self.camera.add(body, emu.period, self.arena.mocap.latency, publish)
+
         def on_truth(sample) -> None:
             m = msg.receive(sample, msg.decode_truth, f"truth ({body})", log,
                             now=self.clock.window_refs)
@@ -106,7 +115,9 @@ class MocapNode:
             with self._lock:
                 emu.on_truth(body, TruthSample(t, np.array(m["position"]),
                                                np.array(m["quaternion"])))
-            if not self.ahead or not self.truth_seen:
+            if self.camera is not None:  # free-running: the camera timer's order
+                self.camera.on_truth(body, t)
+            elif not self.ahead or not self.truth_seen:
                 publish(t)
             if self.ahead:
                 # the frames due at the next tick were all exposed before this truth (the
@@ -125,6 +136,8 @@ class MocapNode:
     def close(self) -> None:
         for s in self.subs:
             s.undeclare()
+        if self.camera is not None:
+            self.camera.close()
         self.session.close()
 
 
