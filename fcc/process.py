@@ -6,9 +6,8 @@
 A thin shell around :class:`fcc.core.FccCore`: it subscribes to its body's mocap poses and
 to the GCS commands, reads the FCU telemetry through MAVSDK, calls ``core.step`` at
 250 Hz of wall time and hands the actions to :class:`fcc.mavsdk_executor.MavsdkExecutor`.
-A mocap pose is forwarded to the FCU from its Zenoh callback, as it arrives (issue 14
-item 5: no wait for the loop's next pass). It publishes its status and every set-point it
-sent.
+A mocap pose wakes the loop (issue 14 item 5: no wait for its next pass), which forwards
+it at once. It publishes its status and every set-point it sent.
 
 Its clock is sim time (:class:`learnfly.clock.SimClock`): the newest of the mocap capture
 times and the FCU's own telemetry stamps (ATTITUDE / ATTITUDE_QUATERNION ``time_boot_ms``),
@@ -50,11 +49,7 @@ from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
 log = logging.getLogger("fcc")
-LOOP_PERIOD = 0.004  # s of wall time
-# a pose older than this on arrival (s of wall; x --speed in sim time) is a backlog (this
-# process or its link stalled): the callback leaves it to the loop, which forwards the
-# newest only, instead of sending the FCU every stale pose of the backlog
-BACKLOG_WALL = 0.03
+LOOP_PERIOD = 0.004  # s of wall time (a mocap pose wakes the loop before)
 FCU_SILENT_WALL = 3.0  # s of wall without a new FCU stamp: the FCU is gone too
 
 
@@ -75,27 +70,16 @@ class FccProcess:
         self.inbox: queue.Queue = queue.Queue()
         self.stop = threading.Event()
         self._events_logged = 0
-        # free-running: a pose is forwarded from its Zenoh callback (no wait for the loop's
-        # next pass); the lock keeps the core and the executor to one thread at a time
-        self._core_lock = threading.Lock()
-        self._fcu: MavsdkExecutor | None = None
+        self.wake = threading.Event()  # a mocap pose arrived: the loop runs a pass now
 
-    # ---- Zenoh callbacks (other threads: enqueue, or forward a pose under the lock) ----
+    # ---- Zenoh callbacks (other threads: only enqueue, and wake the loop) --------------
     def _on_mocap(self, sample) -> None:
         m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.window_refs)
         if m is None:
             return
         self.clock.observe(m["capture_time"])
-        with self._core_lock:
-            t = self.clock.now()
-            if self._fcu is None or not math.isfinite(t):
-                self.inbox.put(("mocap", (m, *source_of(sample))))  # the loop takes it
-                return
-            self._mocap(t, m, *source_of(sample))
-            if t - m["capture_time"] > BACKLOG_WALL * max(self.args.speed, 1.0):
-                return
-            for action in self.core.vision(t):
-                self._fcu.execute(action)
+        self.inbox.put(("mocap", (m, *source_of(sample))))
+        self.wake.set()  # the loop forwards it now, not at its next pass
 
     def _on_command(self, sample) -> None:
         got = cmds.receive(sample, log, now=self.clock.window_refs)  # counted in status "dropped"
@@ -131,7 +115,7 @@ class FccProcess:
                       a.connect_timeout)
             return 3
         tel = Telemetry(system)
-        fcu = self._fcu = MavsdkExecutor(system, on_refused=self.core.events.append)
+        fcu = MavsdkExecutor(system, on_refused=self.core.events.append)
         log.info("FCU connected")
         next_status = 0.0
         parent = ParentWatch(a.parent_pid) if a.parent_pid is not None else None
@@ -148,29 +132,27 @@ class FccProcess:
                     if parent.gone() and self._orphan_done(
                             orphan, parent.pid, time.monotonic() - stamp_wall):
                         break
-                digest = read_fcu(tel)
-                with self._core_lock:
-                    t = self.clock.now()
-                    self._drain(t)
-                    if math.isfinite(t):
-                        if digest is not None:
-                            self.core.on_fcu(t, digest)
-                            fcu.on_fcu(digest)
-                        for action in self.core.step(t):
-                            fcu.execute(action)
-                            if isinstance(action, SETPOINTS) and self.core.sent:
-                                pub_sp.put(msg.encode_json(t, self.core.sent[-1].to_dict()))
-                        fcu.tick()
-                        while len(self.core.events) > self._events_logged:
-                            log.info("event: %s", self.core.events[self._events_logged])
-                            self._events_logged += 1
-                        if time.monotonic() >= next_status:
-                            next_status = time.monotonic() + 0.05 / max(a.speed, 1e-3)
-                            pub_status.put(msg.encode_json(t, self.core.status()))
-                time.sleep(LOOP_PERIOD)
+                t = self.clock.now()
+                self._drain(t)
+                if math.isfinite(t):
+                    digest = read_fcu(tel)
+                    if digest is not None:
+                        self.core.on_fcu(t, digest)
+                        fcu.on_fcu(digest)
+                    for action in self.core.step(t):
+                        fcu.execute(action)
+                        if isinstance(action, SETPOINTS) and self.core.sent:
+                            pub_sp.put(msg.encode_json(t, self.core.sent[-1].to_dict()))
+                    fcu.tick()
+                    while len(self.core.events) > self._events_logged:
+                        log.info("event: %s", self.core.events[self._events_logged])
+                        self._events_logged += 1
+                    if time.monotonic() >= next_status:
+                        next_status = time.monotonic() + 0.05 / max(a.speed, 1e-3)
+                        pub_status.put(msg.encode_json(t, self.core.status()))
+                self.wake.wait(LOOP_PERIOD)  # a pose ends the wait (issue 14 item 5)
+                self.wake.clear()
         finally:
-            with self._core_lock:
-                self._fcu = None
             fcu.close()
             for s in subs:
                 s.undeclare()

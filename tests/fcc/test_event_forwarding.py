@@ -1,12 +1,11 @@
-"""Free-running FCC: a mocap pose goes to the FCU from its Zenoh callback (issue 14 item 5).
+"""Free-running FCC: a mocap pose wakes the loop, which forwards it at once (issue 14 item 5).
 
-Real parts: a Zenoh hub and publisher, the FCC's own subscriber callback
-(:meth:`fcc.process.FccProcess._on_mocap`), a real MAVSDK executor and a pymavlink
-autopilot that receives the VISION_POSITION_ESTIMATE. The FCC's loop never runs here, so a
-pose reaches the autopilot only if the callback forwards it: back to polling, nothing
-arrives. The poses come in pairs with no wall time between them (10 ms of capture time
-apart): limited on the FCC's clock the second of each pair would wait for a later pass,
-limited on capture time (``FccConfig.vision_by_capture``) every pose goes out.
+Real parts: a Zenoh hub and publisher, the ``fcc`` process's own run loop
+(:meth:`fcc.process.FccProcess.run`: Zenoh subscriber, real MAVSDK) and a pymavlink
+autopilot that receives the VISION_POSITION_ESTIMATE. The loop's poll period is set to
+2 s here, so a loop that only polled would forward at most one pose of a 0.6 s stream; the
+wake-up forwards (nearly) every one. And the rate limit on capture times: two poses that
+arrive together, 10 ms of capture time apart, both go out.
 """
 
 from __future__ import annotations
@@ -15,12 +14,15 @@ import os
 import threading
 import time
 
+import numpy as np
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
-from fcc.mavsdk_executor import MavsdkExecutor  # noqa: E402
+import fcc.process  # noqa: E402
+from fcc.actions import VisionPose  # noqa: E402
+from fcc.core import FccConfig, FccCore  # noqa: E402
 from fcc.process import FccProcess, parse_args  # noqa: E402
 from learnfly import keys  # noqa: E402
 from learnfly import messages as msg  # noqa: E402
@@ -29,6 +31,7 @@ from tests.ports import free_port, zenoh_endpoint  # noqa: E402
 
 PERIOD = 0.01  # s of capture time between poses (the arena's 100 Hz)
 POSES = 60
+POLL = 2.0  # s: the loop's poll period in this test
 
 
 @pytest.fixture
@@ -53,61 +56,64 @@ def autopilot():
     conn.close()
 
 
-@pytest.mark.timeout(60)
-def test_pose_is_forwarded_from_the_zenoh_callback(autopilot):
-    from mavsdk import ComponentType, Configuration, Mavsdk
-
+@pytest.mark.timeout(90)
+def test_pose_wakes_the_loop_and_is_forwarded(autopilot, monkeypatch):
+    monkeypatch.setattr(fcc.process, "LOOP_PERIOD", POLL)
     endpoint = zenoh_endpoint()
     hub = open_session(listen=[endpoint])
-    proc = FccProcess(parse_args(["--vehicle", "antx", "--zenoh-connect", endpoint]))
-    fcc = open_session(connect=[endpoint], role="fcc")
-    sub = fcc.declare_subscriber(keys.mocap_key("antx"), proc._on_mocap)
-    mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
-    ex = None
+    proc = FccProcess(parse_args(["--vehicle", "antx", "--zenoh-connect", endpoint, "--fcu",
+                                  f"udpin://127.0.0.1:{autopilot.port_for_mavsdk}"]))
+    runner = threading.Thread(target=proc.run, daemon=True)
+    runner.start()
+    pub = hub.declare_publisher(keys.mocap_key("antx"))
+    k = 0
+    seen: set[int] = set()
+
+    def put() -> int:
+        nonlocal k
+        tc = round(10.0 + k * PERIOD, 6)
+        pub.put(msg.encode_mocap(tc, [0.0, 0.0, -1.0 - 1e-4 * k], [1.0, 0.0, 0.0, 0.0]))
+        k += 1
+        return round(tc * 1e6)
+
+    def receive(timeout: float) -> None:
+        m = autopilot.recv_match(type="VISION_POSITION_ESTIMATE", blocking=True,
+                                 timeout=timeout)
+        if m is not None:
+            seen.add(m.usec)
+
     try:
-        mavsdk.add_any_connection(f"udpin://127.0.0.1:{autopilot.port_for_mavsdk}")
-        system = mavsdk.first_autopilot(10.0)
-        assert system is not None
-        ex = proc._fcu = MavsdkExecutor(system)  # what run() sets once the FCU is connected
-        pub = hub.declare_publisher(keys.mocap_key("antx"))
-        k = 0
-
-        def put() -> float:
-            nonlocal k
-            tc = round(10.0 + k * PERIOD, 6)
-            pub.put(msg.encode_mocap(tc, [0.0, 0.0, -1.0 - 1e-4 * k], [1.0, 0.0, 0.0, 0.0]))
-            k += 1
-            return tc
-
-        end = time.monotonic() + 10.0  # a bound only (the subscription reaching the hub)
-        while not proc.clock.started and time.monotonic() < end:
+        end = time.monotonic() + 40.0  # a bound only: MAVSDK connecting, the clock starting
+        while not seen and time.monotonic() < end:
             put()
-            time.sleep(PERIOD)
-        assert proc.clock.started, "the FCC's clock never started on the poses"
-        queued = proc.inbox.qsize()  # before the clock started: left for the loop
-        assert queued >= 1
-        captures = []
-        for i in range(POSES):
-            captures.append(put())
-            if i % 2:
-                time.sleep(2 * PERIOD)  # pairs: the second right after the first
-        seen: set[int] = set()
-        end = time.monotonic() + 10.0  # a bound only: the stamps decide
-        while time.monotonic() < end and round(captures[-1] * 1e6) not in seen:
-            m = autopilot.recv_match(type="VISION_POSITION_ESTIMATE", blocking=True,
-                                     timeout=0.2)
-            if m is not None:
-                seen.add(m.usec)
-        forwarded = [tc for tc in captures if round(tc * 1e6) in seen]
-        assert len(forwarded) == POSES, (
-            f"{len(forwarded)} of {POSES} poses forwarded without the loop; the FCU saw "
-            f"{sorted(seen)[:5]}...")
-        assert proc.inbox.qsize() == queued  # none of them waited for the loop
-        assert ex.failed == 0
+            receive(PERIOD)
+        assert seen, "the FCC never forwarded a pose"
+        stream = []
+        for _ in range(POSES):  # 0.6 s: under a 2 s poll, one loop pass at most
+            stream.append(put())
+            receive(PERIOD)
+        end = time.monotonic() + 1.0
+        while stream[-1] not in seen and time.monotonic() < end:
+            receive(0.1)
+        forwarded = sum(usec in seen for usec in stream)
+        assert forwarded >= POSES // 2, (
+            f"{forwarded} of {POSES} poses forwarded in 0.6 s with the loop's poll at "
+            f"{POLL:g} s: the poses do not wake the loop")
     finally:
-        if ex is not None:
-            ex.close()
-        sub.undeclare()
-        fcc.close()
+        proc.stop.set()
+        proc.wake.set()
+        runner.join(10.0)
         hub.close()
-        mavsdk.destroy()
+    assert not runner.is_alive()
+
+
+@pytest.mark.parametrize("by_capture", [True, False])
+def test_vision_rate_limit_on_capture_times(by_capture):
+    core = FccCore(FccConfig("antx", "antx", vision_by_capture=by_capture))
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    out = []
+    t = 20.0  # both poses arrive at the same instant of the FCC's clock
+    for tc in (19.99, 20.0):
+        core.on_mocap(t, tc, np.array([0.0, 0.0, -1.0]), q)
+        out += [a.capture_time for a in core.vision(t) if isinstance(a, VisionPose)]
+    assert out == ([19.99, 20.0] if by_capture else [19.99])
