@@ -6,7 +6,8 @@
 A thin shell around :class:`fcc.core.FccCore`: it subscribes to its body's mocap poses and
 to the GCS commands, reads the FCU telemetry through MAVSDK, calls ``core.step`` at
 250 Hz of wall time and hands the actions to :class:`fcc.mavsdk_executor.MavsdkExecutor`.
-It publishes its status and every set-point it sent.
+A mocap pose wakes the loop (issue 14 item 5: no wait for its next pass), which forwards
+it at once. It publishes its status and every set-point it sent.
 
 Its clock is sim time (:class:`learnfly.clock.SimClock`): the newest of the mocap capture
 times and the FCU's own telemetry stamps (ATTITUDE / ATTITUDE_QUATERNION ``time_boot_ms``),
@@ -49,7 +50,7 @@ from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
 from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
 
 log = logging.getLogger("fcc")
-LOOP_PERIOD = 0.004  # s of wall time
+LOOP_PERIOD = 0.004  # s of wall time (a mocap pose wakes the loop before)
 FCU_SILENT_WALL = 3.0  # s of wall without a new FCU stamp: the FCU is gone too
 
 
@@ -63,7 +64,8 @@ class FccProcess:
                                       fence=Geofence.from_arena_file(args.arena)
                                       if args.arena else None,
                                       model=VehicleModel.load(args.model or args.vehicle,
-                                                              args.profile)))
+                                                              args.profile),
+                                      vision_by_capture=not args.lockstep))
         self.clock = SimClock(args.speed, confirm=3)  # no single first frame sets it
         self.secret = resolve(args.secret)
         # with the arena secret, only commands with the GCS's MAC are taken (issue 15)
@@ -71,14 +73,16 @@ class FccProcess:
         self.inbox: queue.Queue = queue.Queue()
         self.stop = threading.Event()
         self._events_logged = 0
+        self.wake = threading.Event()  # a mocap pose arrived: the loop runs a pass now
 
-    # ---- Zenoh callbacks (other threads: only enqueue) --------------------------------
+    # ---- Zenoh callbacks (other threads: only enqueue, and wake the loop) --------------
     def _on_mocap(self, sample) -> None:
         m = msg.receive(sample, msg.decode_mocap, "mocap", log, now=self.clock.window_refs)
         if m is None:
             return
         self.clock.observe(m["capture_time"])
         self.inbox.put(("mocap", (m, *source_of(sample))))
+        self.wake.set()  # the loop forwards it now, not at its next pass
 
     def _on_command(self, sample) -> None:
         if self.auth is not None and not self.auth.accepts(sample, log):
@@ -151,7 +155,8 @@ class FccProcess:
                     if time.monotonic() >= next_status:
                         next_status = time.monotonic() + 0.05 / max(a.speed, 1e-3)
                         pub_status.put(msg.encode_json(t, self.core.status()))
-                time.sleep(LOOP_PERIOD)
+                self.wake.wait(LOOP_PERIOD)  # a pose ends the wait (issue 14 item 5)
+                self.wake.clear()
         finally:
             fcu.close()
             for s in subs:
@@ -159,6 +164,10 @@ class FccProcess:
             session.close()
             mavsdk.destroy()
         return 0
+
+    def _mocap(self, t: float, m: dict, source, sn) -> None:
+        self.core.on_mocap(t, m["capture_time"], np.array(m["position"]),
+                           np.array(m["quaternion"]), bool(m["valid"]), source, sn)
 
     def _orphan_done(self, orphan: OrphanExit, pid: int, fcu_silent: float) -> bool:
         """The spawning gcs is gone: the GCS-lost hold and land run as for a lost link;
@@ -183,9 +192,7 @@ class FccProcess:
             except queue.Empty:
                 return
             if kind == "mocap":
-                m, source, sn = m
-                self.core.on_mocap(t, m["capture_time"], np.array(m["position"]),
-                                   np.array(m["quaternion"]), bool(m["valid"]), source, sn)
+                self._mocap(t, *m)
             else:
                 t_sent, cmd = m
                 try:
