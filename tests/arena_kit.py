@@ -45,7 +45,7 @@ def hovering(tmp_path: Path, ports, position, speed: float, settle: float = 8.0,
 
 @contextmanager
 def hovering_lockstep(tmp_path: Path, ports, position, settle: float = 8.0,
-                      arena=None) -> Iterator:
+                      arena=None, flightlog=None) -> Iterator:
     """As :func:`hovering`, in lockstep (``gcs.links.open_link``: an authenticated arena,
     its secret in the run directory): yields the :class:`gcs.lockstep_link.LockstepLink`
     (``.node``, ``.launcher``), hovering at ``position`` in OFFBOARD."""
@@ -53,7 +53,7 @@ def hovering_lockstep(tmp_path: Path, ports, position, settle: float = 8.0,
 
     opts = LinkOptions(kind="spawn", lockstep=True, zenoh_port=ports.zenoh,
                        api_port=ports.api, fcu_extra=tuple(ports.fcu_args(api=False)))
-    with open_link("antx", None, arena or load_arena("flyart"), 0, opts, None,
+    with open_link("antx", None, arena or load_arena("flyart"), 0, opts, flightlog,
                    tmp_path / "run", progress=lambda s: None) as link:
         _take_off_to(link, position, settle)
         yield link

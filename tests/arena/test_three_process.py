@@ -1,6 +1,7 @@
-"""The arena as three processes over real UDP MAVLink and real Zenoh (issue 4 acceptance 1):
-take off on mocap only, hover 20 s, fly the eight-shape once through the FCC's table at
-20 Hz, land; the MCAP holds every channel at its rate."""
+"""The arena as three processes over real UDP MAVLink and real Zenoh (issue 4 acceptance 1),
+in lockstep (issue 14 item 6: the verdict does not depend on the host's load): take off on
+mocap only, hover 20 s, fly the eight-shape once through the FCC's table at 20 Hz, land;
+the MCAP holds every channel at its rate."""
 
 import math
 from contextlib import closing
@@ -12,10 +13,8 @@ from gcs.flightlog import FlightLog, read_log
 from gcs.learning.metrics import e_pos
 from learnfly import commands as cmds
 from learnfly.trajectory import EightShape
-from tests.arena_kit import hovering
+from tests.arena_kit import hovering_lockstep
 from tests.sim_wait import until
-
-SPEED = 2.0
 
 
 @pytest.mark.timeout(240)
@@ -23,8 +22,8 @@ def test_three_processes_fly_on_mocap_hover_eight_and_log(tmp_path, arena_ports)
     flog = FlightLog(tmp_path).open()
     ref = EightShape()
     start = ref.start
-    with closing(flog), hovering(tmp_path, arena_ports, start, SPEED,
-                                 flightlog=flog) as (_, link, _):
+    with closing(flog), hovering_lockstep(tmp_path, arena_ports, start,
+                                          flightlog=flog) as link:
         t0 = link.now()
         link.advance(20.0)
         t, p = link.frames_since(t0)
