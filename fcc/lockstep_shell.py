@@ -113,7 +113,8 @@ class LockstepFcc:
         veh, body = a.vehicle, a.body or a.vehicle
         from learnfly.arena_secret import resolve
 
-        session = open_session(connect=a.zenoh_connect, secret=resolve(a.secret), role="fcc")
+        session = open_session(connect=a.zenoh_connect, secret=resolve(a.secret), role="fcc",
+                               allow_remote=a.allow_remote)
         subs = [session.declare_subscriber(keys.mocap_key(body), self._on_mocap),
                 session.declare_subscriber(ls.mocap_key(body), self._on_mark),
                 session.declare_subscriber(keys.command_key(veh), self._on_command),

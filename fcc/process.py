@@ -28,6 +28,7 @@ import signal
 import sys
 import threading
 import time
+from urllib.parse import urlparse
 
 import numpy as np
 
@@ -45,7 +46,15 @@ from learnfly.commands import CommandError
 from learnfly.payloads import PayloadError
 from learnfly.pose_guard import source_of
 from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
-from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
+from learnfly.transport import (
+    DEFAULT_ENDPOINT,
+    TransportError,
+    add_remote_option,
+    check_endpoint,
+    check_host,
+    check_remote,
+    open_session,
+)
 
 log = logging.getLogger("fcc")
 LOOP_PERIOD = 0.004  # s of wall time
@@ -93,7 +102,8 @@ class FccProcess:
         from mavsdk.plugins.telemetry import Telemetry
 
         a = self.args
-        session = open_session(connect=a.zenoh_connect, secret=self.secret, role="fcc")
+        session = open_session(connect=a.zenoh_connect, secret=self.secret, role="fcc",
+                               allow_remote=a.allow_remote)
         veh = a.vehicle
         body = a.body or veh
         subs = [session.declare_subscriber(keys.mocap_key(body), self._on_mocap),
@@ -192,41 +202,58 @@ class FccProcess:
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(
-        prog="fcc", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        prog="fcc",
         description="Companion computer: forwards mocap to the FCU, executes GCS commands, "
-                    "streams set-points (MAVSDK to the FCU, Zenoh to the GCS).")
-    p.add_argument("--vehicle", default="antx", help="vehicle name (Zenoh keys)")
+                    "streams set-points (MAVSDK to the FCU, Zenoh to the GCS). On several "
+                    "hosts: docs/multi-host.md.")
+    p.add_argument("--vehicle", default="antx", help="vehicle name (Zenoh keys; default antx)")
     p.add_argument("--body", default=None, help="mocap rigid body (default: the vehicle)")
     p.add_argument("--controller", default="px4", choices=CONTROLLERS,
-                   help="position controller at start (the GCS can switch it in flight)")
+                   help="position controller at start (the GCS can switch it in flight; "
+                        "default px4)")
     p.add_argument("--model", default=None,
                    help="vehicle file the adaptive controllers believe (default: --vehicle)")
-    p.add_argument("--profile", default=None, help="profile of that vehicle file")
+    p.add_argument("--profile", default=None, help="profile of that vehicle file (default: "
+                   "its default)")
     p.add_argument("--fcu", default="udpin://127.0.0.1:14540",
-                   help="MAVSDK connection URL of the FCU's API link (14540 + instance)")
+                   help="MAVSDK connection URL of the FCU's API link, where this FCC "
+                        "listens (default udpin://127.0.0.1:14540, PX4 SITL's 14540 + "
+                        "instance; another host's address needs --allow-remote)")
     p.add_argument("--zenoh-connect", action="append", default=None, metavar="ENDPOINT",
                    help=f"Zenoh endpoint of the GCS (default {DEFAULT_ENDPOINT})")
     p.add_argument("--arena", default=None, metavar="ARENA",
                    help="arena file path (gcs/arenas/*.yaml): goto and table points outside "
                         "its flight volume, less a 0.2 m braking margin, are refused")
-    p.add_argument("--speed", type=float, default=1.0, help="sim time / wall time of the run")
+    p.add_argument("--speed", type=float, default=1.0, help="sim time / wall time of the run "
+                   "(default 1)")
     p.add_argument("--lockstep", action="store_true",
                    help="lockstep with the arena (docs/contracts.md): plain MAVLink on the "
                         "--fcu port instead of MAVSDK, one core step per fcu-sim tick")
     p.add_argument("--gcs-timeout", type=float, default=1.0,
-                   help="s of sim time without GCS messages before holding")
+                   help="s of sim time without GCS messages before holding (default 1)")
     p.add_argument("--gcs-land-timeout", type=float, default=10.0,
-                   help="s of sim time without GCS messages before landing")
+                   help="s of sim time without GCS messages before landing (default 10)")
     p.add_argument("--connect-timeout", type=float, default=30.0,
-                   help="wall s to wait for the FCU")
+                   help="wall s to wait for the FCU (default 30)")
     add_parent_option(p)
     add_secret_option(p)
-    p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
+    add_remote_option(p)
+    p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"),
+                   help="default INFO")
     a = p.parse_args(argv)
     if a.zenoh_connect is None:
         a.zenoh_connect = [DEFAULT_ENDPOINT]
     if not a.speed > 0:
         p.error(f"--speed {a.speed}: must be > 0")
+    try:
+        check_remote(a.allow_remote, resolve(a.secret))
+        for endpoint in a.zenoh_connect:
+            check_endpoint(endpoint, a.allow_remote)
+        host = urlparse(a.fcu).hostname
+        if host:  # udpin://HOST:PORT (serial:// and the like have none)
+            check_host(host, a.allow_remote, "--fcu host")
+    except (ArenaSecretError, TransportError) as exc:
+        p.error(str(exc))
     return a
 
 

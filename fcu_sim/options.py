@@ -11,6 +11,7 @@ import math
 from fcu_sim.geofence import Geofence
 from fcu_sim.mavlink.geodetic import GeodeticOrigin
 from learnfly.supervision import add_parent_option
+from learnfly.transport import TransportError, add_remote_option, check_host, check_remote
 
 MAX_TELEMETRY_HZ = 250.0  # the I/O rate: the telemetry is never faster than the links
 
@@ -72,23 +73,27 @@ def _param(text: str) -> tuple[str, float]:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    _o = GeodeticOrigin()
     p = argparse.ArgumentParser(
         prog="fcu-sim",
         description="PX4-compatible MAVLink autopilot and world simulator (SITL). Instance N "
                     "uses the ports of PX4 SITL instance N and MAVLink system id 1+N.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         epilog="Example: fcu-sim --vehicle antx --instance 0 --speed 2; then fly it with "
-               "MAVSDK on udpin://0.0.0.0:14540 or MAVProxy --master=udpin:127.0.0.1:14550.")
+               "MAVSDK on udpin://127.0.0.1:14540 or MAVProxy --master=udpin:127.0.0.1:14550. "
+               "On several hosts: docs/multi-host.md.")
     g = p.add_argument_group("simulation")
-    g.add_argument("--vehicle", default="antx", help="vehicle description in learnfly/vehicles")
-    g.add_argument("--profile", default=None, help="profile of the vehicle config")
+    g.add_argument("--vehicle", default="antx",
+                   help="vehicle description in learnfly/vehicles (default antx)")
+    g.add_argument("--profile", default=None, help="profile of the vehicle config (default: the "
+                   "vehicle file's default)")
     g.add_argument("--instance", type=int, default=0, help="instance number i (0-99): ports "
-                   "and system id")
-    g.add_argument("--speed", type=_positive, default=1.0, help="sim time / wall time")
-    g.add_argument("--seed", type=int, default=0, help="seed of every noise source")
+                   "and system id (default 0)")
+    g.add_argument("--speed", type=_positive, default=1.0, help="sim time / wall time (default 1)")
+    g.add_argument("--seed", type=int, default=0, help="seed of every noise source (default 0)")
     g.add_argument("--no-noise", action="store_true", help="noise-free sensors")
     g.add_argument("--start", type=_start, default=(0.0, 0.0), metavar="N,E",
-                   help="where the vehicle stands at t = 0 (NED metres on the floor)")
+                   help="where the vehicle stands at t = 0 (NED metres on the floor; "
+                        "default 0,0)")
     g.add_argument("--lockstep", action="store_true",
                    help="lockstep with the arena (docs/contracts.md): sim time runs only as "
                         "far as the GCS grants on Zenoh, as fast as the CPUs allow, and each "
@@ -102,28 +107,43 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--setpoint-delay", default="0", metavar="S|vehicle",
                    help="extra latency of offboard set-points before the commander sees them: "
                         "seconds, or 'vehicle' for the vehicle file's setpoint_link.delay (the "
-                        "arena's transport chain the thesis' models include; gcs fly uses it)")
+                        "arena's transport chain the thesis' models include; gcs fly uses it; "
+                        "default 0)")
     g.add_argument("--vision", choices=("auto", "internal", "mavlink"), default="auto",
                    help="position source: the in-process camera model, external "
                         "VISION_POSITION_ESTIMATE/ODOMETRY, or auto (in-process until the "
-                        "first external vision message)")
+                        "first external vision message; default auto)")
     g.add_argument("--origin", type=_origin, default=GeodeticOrigin(),
-                   metavar="LAT,LON,ALT", help="geodetic origin of the arena (deg, deg, m AMSL)")
+                   metavar="LAT,LON,ALT",
+                   help="geodetic origin of the arena (deg, deg, m AMSL; default "
+                        f"{_o.lat_deg:g},{_o.lon_deg:g},{_o.alt_m:g}; gcs fly --spawn passes "
+                        "the arena file's)")
     g.add_argument("--arena", type=_arena, default=Geofence.arena(), metavar="LxWxH",
-                   help="geofence box in metres (north x east x height), centred on the origin")
+                   help="geofence box in metres (north x east x height), centred on the origin "
+                        "(default 12x6x4)")
     g.add_argument("--no-geofence", action="store_true", help="disable the geofence")
     g.add_argument("--name", default=None, help="vehicle name in Zenoh keys (default: "
                    "the vehicle, with _N appended for instance N > 0)")
-    m = p.add_argument_group("MAVLink (UDP on 127.0.0.1)")
-    m.add_argument("--sysid", type=int, default=None, help="MAVLink system id (default 1+i)")
-    m.add_argument("--api-port", type=int, default=None,
+    m = p.add_argument_group("MAVLink (UDP; on 127.0.0.1 unless --allow-remote)")
+    m.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
+                   help="local address of both links (default 127.0.0.1; PX4's mavlink -n)")
+    m.add_argument("--api-host", default="127.0.0.1", metavar="ADDR",
+                   help="API link destination host, where the FCC / MAVSDK listens (default "
+                        "127.0.0.1; PX4's mavlink -t)")
+    m.add_argument("--gcs-host", default="127.0.0.1", metavar="ADDR",
+                   help="GCS link destination host (default 127.0.0.1; off loopback it "
+                        "needs --signing-key)")
+    m.add_argument("--sysid", type=int, default=None, metavar="ID",
+                   help="MAVLink system id (default 1+i)")
+    m.add_argument("--api-port", type=int, default=None, metavar="PORT",
                    help="API/offboard link destination port (default 14540+i; MAVSDK listens)")
-    m.add_argument("--api-bind-port", type=int, default=None, help="API link local port "
-                   "(default 14580+i)")
-    m.add_argument("--gcs-port", type=int, default=14550, help="GCS link destination port "
-                   "(QGroundControl / MAVProxy listen there)")
-    m.add_argument("--gcs-bind-port", type=int, default=None, help="GCS link local port "
-                   "(default 18570+i)")
+    m.add_argument("--api-bind-port", type=int, default=None, metavar="PORT",
+                   help="API link local port (default 14580+i)")
+    m.add_argument("--gcs-port", type=int, default=14550, metavar="PORT",
+                   help="GCS link destination port (default 14550: QGroundControl / MAVProxy "
+                        "listen there)")
+    m.add_argument("--gcs-bind-port", type=int, default=None, metavar="PORT",
+                   help="GCS link local port (default 18570+i)")
     m.add_argument("--no-gcs-link", action="store_true", help="open the API link only")
     m.add_argument("--signing-key", default=None, metavar="FILE",
                    help="require MAVLink 2 signing on the GCS link with the key in FILE (64 "
@@ -138,13 +158,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="endpoint to listen on (repeatable)")
     z.add_argument("--telemetry-hz", type=_telemetry_rate, default=50.0, metavar="HZ",
                    help="rate of the FCU telemetry (estimate, attitude and thrust set-points) "
-                        "in Hz of sim time; 0 = off")
+                        "in Hz of sim time; 0 = off (default 50)")
     z.add_argument("--secret", default=None, metavar="FILE",
                    help="the arena secret file (authenticated Zenoh hub; default "
                         "$LEARNFLY_ARENA_SECRET, else an open arena)")
+    add_remote_option(z)
     z.add_argument("--no-zenoh", action="store_true", help="do not publish the truth nor the "
                    "telemetry")
-    p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
+    p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"),
+                   help="default INFO")
     return p
 
 
@@ -160,13 +182,19 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         v = getattr(args, opt)
         if v is not None and not 1 <= v <= 65535:
             parser.error(f"--{opt.replace('_', '-')} {v}: must be a UDP port in 1-65535")
-    if args.secret is not None:
-        from learnfly.arena_secret import ArenaSecretError, load
+    from learnfly.arena_secret import ArenaSecretError, resolve
 
-        try:
-            load(args.secret)
-        except ArenaSecretError as exc:
-            parser.error(str(exc))
+    try:
+        secret = resolve(args.secret)
+        check_remote(args.allow_remote, secret)
+        for opt in ("bind", "api_host", "gcs_host"):
+            setattr(args, opt, check_host(getattr(args, opt), args.allow_remote,
+                                          f"--{opt.replace('_', '-')}"))
+    except (ArenaSecretError, TransportError) as exc:
+        parser.error(str(exc))
+    if not args.no_gcs_link and args.gcs_host != "127.0.0.1" and args.signing_key is None:
+        parser.error(f"--gcs-host {args.gcs_host}: a GCS link off loopback needs "
+                     "--signing-key FILE (MAVLink 2 signing)")
     return args
 
 

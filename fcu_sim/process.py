@@ -37,7 +37,6 @@ IO_PERIOD = ls.IO_PERIOD  # s of sim time: link polling, telemetry, truth (250 H
 MAX_CHUNK = 0.02  # s of sim time stepped between two looks at the wall clock
 SLIP_WALL = 0.25  # s: when the sim is this far behind real time, stop trying to catch up
 GRACE_WALL = 1.0  # s of wall after start in which falling behind is not reported
-HOST = "127.0.0.1"
 
 
 @dataclass
@@ -107,12 +106,12 @@ class FcuSimProcess:
                 raise SystemExit(f"fcu-sim: error: {exc}") from exc
         key = load_key(a.signing_key) if a.signing_key else None
         i = a.instance
-        api = UdpLink("api", "onboard", (HOST, a.api_bind_port or 14580 + i),
-                      (HOST, a.api_port or 14540 + i), self.sysid)
+        api = UdpLink("api", "onboard", (a.bind, a.api_bind_port or 14580 + i),
+                      (a.api_host, a.api_port or 14540 + i), self.sysid)
         self.links["api"] = api
         if not a.no_gcs_link:
-            self.links["gcs"] = UdpLink("gcs", "gcs", (HOST, a.gcs_bind_port or 18570 + i),
-                                        (HOST, a.gcs_port), self.sysid, signing_key=key)
+            self.links["gcs"] = UdpLink("gcs", "gcs", (a.bind, a.gcs_bind_port or 18570 + i),
+                                        (a.gcs_host, a.gcs_port), self.sysid, signing_key=key)
         for link in self.links.values():
             link.open()
             log.info("%s link: bound udp %s:%d, sending to %s:%d%s", link.name,
@@ -123,7 +122,7 @@ class FcuSimProcess:
             connect = a.zenoh_connect if a.zenoh_connect is not None else \
                 ["tcp/127.0.0.1:7447"] if not a.zenoh_listen else []
             self.zenoh = ZenohOut(self.name, a.zenoh_listen, connect, a.telemetry_hz > 0,
-                                   secret=a.secret)
+                                   secret=a.secret, allow_remote=a.allow_remote)
             self.zenoh.start()
         if a.lockstep:
             self._start_lockstep()  # from t = 0, as the in-process arena

@@ -26,20 +26,25 @@ class ZenohOut:
     name : str
         The vehicle's name in the keys.
     listen, connect : list of str
-        Zenoh endpoints (loopback, checked by :func:`learnfly.transport.session_config`).
+        Zenoh endpoints (checked by :func:`learnfly.transport.session_config`).
     telemetry : bool
         Declare the telemetry publisher too.
     secret : str or None
         The arena secret file (else ``$LEARNFLY_ARENA_SECRET``, else an open arena).
+    allow_remote : bool
+        Accept endpoints off loopback (``--allow-remote``; needs the secret).
     """
 
     def __init__(self, name: str, listen: list[str], connect: list[str], telemetry: bool,
-                 secret: str | None = None):
+                 secret: str | None = None, allow_remote: bool = False):
         from learnfly.arena_secret import resolve
-        from learnfly.transport import session_config
+        from learnfly.transport import check_endpoint, check_remote
 
-        session_config(listen=listen, connect=connect)  # bad endpoints: ValueError, exit 1
         self.secret = resolve(secret)  # a bad file: ArenaSecretError (a ValueError), exit 1
+        self.allow_remote = allow_remote
+        for endpoint in (*listen, *connect):  # bad endpoints: ValueError, exit 1
+            check_endpoint(endpoint, allow_remote)
+        check_remote(allow_remote, self.secret)
         self.truth_key = keys.truth_key(name)
         self.telemetry_key = keys.telemetry_key(name) if telemetry else None
         self.listen, self.connect = listen, connect
@@ -61,7 +66,8 @@ class ZenohOut:
         while not self._stop.is_set():
             try:
                 session = open_session(listen=self.listen, connect=self.connect, wait=2.0,
-                                       secret=self.secret, role="fcu")
+                                       secret=self.secret, role="fcu",
+                                       allow_remote=self.allow_remote)
             except TransportError as exc:
                 if not warned:
                     log.warning("zenoh: %s; retrying, the truth is published once it opens",

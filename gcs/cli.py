@@ -26,6 +26,8 @@ import logging
 import os
 import sys
 
+from learnfly.transport import add_remote_option
+
 log = logging.getLogger("gcs")
 
 
@@ -41,6 +43,8 @@ def _link(args: argparse.Namespace, default: str = "attach", lockstep_default: b
     return LinkOptions(kind=kind, speed=getattr(args, "speed", 1.0),
                        instance=getattr(args, "instance", 0),
                        zenoh_port=getattr(args, "zenoh_port", 7447),
+                       zenoh_endpoint=getattr(args, "zenoh", None),
+                       allow_remote=getattr(args, "allow_remote", False),
                        api_port=getattr(args, "api_port", None),
                        fcu_extra=tuple(getattr(args, "fcu_arg", ())),
                        lockstep=kind != "inprocess" and _lockstep(args, kind, lockstep_default))
@@ -133,7 +137,9 @@ def _link_arguments(p: argparse.ArgumentParser, inprocess_help: str) -> None:
     _clock_arguments(p)
     p.add_argument("--instance", type=int, default=0, help="fcu-sim instance (ports)")
     p.add_argument("--zenoh-port", type=int, default=7447,
-                   help="the GCS listens on tcp/127.0.0.1:PORT; fcu-sim and fcc connect")
+                   help="the hub (gcs mocap) listens on tcp/127.0.0.1:PORT; fcu-sim, fcc and "
+                        "the GCS connect (default 7447)")
+    _remote_arguments(p)
     p.add_argument("--api-port", type=int, default=None, metavar="PORT",
                    help="with --spawn: the MAVLink API link's UDP port (fcu-sim sends there, "
                         "the FCC listens; default 14540 + instance)")
@@ -142,6 +148,23 @@ def _link_arguments(p: argparse.ArgumentParser, inprocess_help: str) -> None:
     p.add_argument("--secret", default=None, metavar="FILE",
                    help="the arena secret file (default $LEARNFLY_ARENA_SECRET; --spawn "
                         "without either writes a fresh one into the run directory)")
+
+
+def _remote_arguments(p: argparse.ArgumentParser) -> None:
+    """``--zenoh ENDPOINT`` and ``--allow-remote`` (the arena on several hosts)."""
+    p.add_argument("--zenoh", default=None, metavar="ENDPOINT", type=_endpoint,
+                   help="the hub's Zenoh endpoint, e.g. tcp/10.0.0.1:7447 (default "
+                        "tcp/127.0.0.1:--zenoh-port; docs/multi-host.md)")
+    add_remote_option(p)
+
+
+def _endpoint(text: str) -> str:
+    from learnfly.transport import TransportError, check_endpoint
+
+    try:
+        return check_endpoint(text, allow_remote=True)  # loopback or not: judged in _link
+    except TransportError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
 
 
 def _clock_arguments(p: argparse.ArgumentParser) -> None:
@@ -204,7 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--instance", type=int, default=0, help="fcu-sim instance (ports, "
                     "system id 1 + instance)")
     up.add_argument("--zenoh-port", type=int, default=7447,
-                    help="the hub (gcs mocap) listens on tcp/127.0.0.1:PORT")
+                    help="the hub (gcs mocap) listens on tcp/127.0.0.1:PORT (default 7447)")
+    _remote_arguments(up)
     up.add_argument("--api-port", type=int, default=None, metavar="PORT",
                     help="the MAVLink API link's UDP port (default 14540 + instance)")
     up.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
@@ -240,7 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("--instance", type=int, default=0, help="fcu-sim instance of the first "
                     "vehicle (the others follow: ports and system ids)")
     fl.add_argument("--zenoh-port", type=int, default=7447,
-                    help="the hub (gcs mocap) listens on tcp/127.0.0.1:PORT")
+                    help="the hub (gcs mocap) listens on tcp/127.0.0.1:PORT (default 7447)")
+    _remote_arguments(fl)
     fl.add_argument("--api-port", type=int, default=None, metavar="PORT",
                     help="the first vehicle's MAVLink API port (the others: PORT + i; default "
                          "14540 + instance)")
@@ -261,6 +286,26 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _remote_refusal(args: argparse.Namespace) -> str | None:
+    """Why ``--zenoh`` / ``--allow-remote`` cannot be used as given (None: they can): an
+    endpoint off loopback needs ``--allow-remote``, and that needs the arena secret (given,
+    in ``$LEARNFLY_ARENA_SECRET``, or written into the run directory by ``--spawn``/``up``)."""
+    from learnfly.arena_secret import ArenaSecretError, resolve
+    from learnfly.transport import TransportError, check_endpoint, check_remote
+
+    allow = getattr(args, "allow_remote", False)
+    try:
+        if getattr(args, "zenoh", None):
+            check_endpoint(args.zenoh, allow)
+        spawns = args.command in ("up", "fleet") or getattr(args, "spawn", False)
+        secret = resolve(getattr(args, "secret", None))
+        if not spawns:  # a spawned arena always has a secret (gcs.links, arena_secret.for_run)
+            check_remote(allow, secret)
+    except (TransportError, ArenaSecretError) as exc:
+        return str(exc)
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["mocap"]:  # its own parser (and its own --help)
@@ -272,6 +317,10 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(asctime)s %(name)s %(levelname)s %(message)s")
     if getattr(args, "speed", 1.0) <= 0:
         print("gcs: --speed must be > 0", file=sys.stderr)
+        return 2
+    refused = _remote_refusal(args)
+    if refused:
+        print(f"gcs {args.command}: {refused}", file=sys.stderr)
         return 2
     try:
         return args.fn(args)

@@ -190,7 +190,8 @@ def fly_fleet(path: str, link_opts, seed: int | None = None, out: str | None = N
             la = Launcher(sub, m.vehicle, m.profile, link_opts.speed, m.seed,
                           link_opts.instance + i, zenoh=link_opts.zenoh, fcu_extra=extra,
                           arena=fleet.arena.source, lockstep=True, start_at=m.start,
-                          mocap=i == 0, tracked=vehicles, api_port=api, secret=secret.path)
+                          mocap=i == 0, tracked=vehicles, api_port=api, secret=secret.path,
+                          allow_remote=link_opts.allow_remote)
             if i == 0:  # the cameras with the body seeds of the members: seed + 1 + i
                 la.seed = fleet.seed
             launchers.append(la.start())
@@ -200,7 +201,8 @@ def fly_fleet(path: str, link_opts, seed: int | None = None, out: str | None = N
         nodes = []
         for m in fleet.members:
             node = GcsNode(fleet.arena, m.vehicle, speed=link_opts.speed, flightlog=flog,
-                           connect=[link_opts.zenoh], secret=secret.path)
+                           connect=[link_opts.zenoh], secret=secret.path,
+                           allow_remote=link_opts.allow_remote)
             node._lock = lock
             node.heartbeat = False
             nodes.append(node.start())

@@ -8,6 +8,11 @@ the children every 0.25 s and prints one line naming a dead one at once (``gcs: 
 (pid 123) killed by SIGKILL``); :meth:`Launcher.check` then raises
 :class:`gcs.process.ArenaLostError` in the mission's thread. Every child gets
 ``--parent-pid`` (this process) and exits by itself, after landing, if the GCS dies.
+
+On several hosts (docs/multi-host.md) the children's addresses are fields: ``zenoh`` (the
+hub's endpoint), ``fcu_host`` (where fcu-sim binds its MAVLink links), ``fcc_host`` (where
+the FCC listens for the API link), ``allow_remote`` (passed to every child) and ``prefix``
+(a command to run a child under, e.g. ``ip netns exec NS``).
 """
 
 from __future__ import annotations
@@ -55,6 +60,10 @@ class Launcher:
     mocap: bool = True  # start gcs mocap (a fleet starts it once, for every vehicle)
     tracked: list[str] = field(default_factory=list)  # the mocap's vehicles (default: ours)
     secret: Path | None = None  # the arena secret file (issue 15): each child gets --secret
+    fcu_host: str = "127.0.0.1"  # fcu-sim's MAVLink bind address (--bind)
+    fcc_host: str = "127.0.0.1"  # where the FCC listens for the API link (--api-host, --fcu)
+    allow_remote: bool = False  # addresses off loopback: every child gets --allow-remote
+    prefix: dict[str, list[str]] = field(default_factory=dict)  # child name -> command prefix
     children: list[Spawned] = field(default_factory=list)
     dead: Spawned | None = None  # the first child found dead by the watcher
     say: object = None  # callable(text) for the one-line death notice (default: stderr)
@@ -64,8 +73,9 @@ class Launcher:
         path = self.run_dir / f"{name}.log"
         f = open(path, "w")  # noqa: SIM115 - owned by the child for its lifetime
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        proc = subprocess.Popen([sys.executable, "-m", *args], stdout=f, stderr=subprocess.STDOUT,
-                                env=env, start_new_session=True)
+        proc = subprocess.Popen([*self.prefix.get(name, []), sys.executable, "-m", *args],
+                                stdout=f, stderr=subprocess.STDOUT, env=env,
+                                start_new_session=True)
         log.info("started %s (pid %d), log %s", name, proc.pid, path)
         child = Spawned(name, proc, path)
         self.children.append(child)
@@ -75,19 +85,22 @@ class Launcher:
     def _parent(self) -> list[str]:
         """Every child exits (after landing) when this process dies: ``--parent-pid``."""
         return ["--parent-pid", str(os.getpid())] + \
-            (["--secret", str(self.secret)] if self.secret is not None else [])
+            (["--secret", str(self.secret)] if self.secret is not None else []) + \
+            (["--allow-remote"] if self.allow_remote else [])
 
-    def start(self) -> Launcher:
+    def commands(self) -> dict[str, list[str]]:
+        """Each child's ``python -m`` arguments, by name, in start order."""
         ls = ["--lockstep"] if self.lockstep else []
+        out = {}
         if self.mocap:
             tracked = [a for v in self.tracked or [self.vehicle] for a in ("--vehicle", v)]
-            self._spawn("mocap", ["gcs.mocap_process", "--arena", self.arena, "--listen",
-                                  self.zenoh, *tracked, "--seed", str(self.seed + 1), *ls,
-                                  *self._parent])
+            out["mocap"] = ["gcs.mocap_process", "--arena", self.arena, "--listen",
+                            self.zenoh, *tracked, "--seed", str(self.seed + 1), *ls,
+                            *self._parent]
         api = self.api_port if self.api_port is not None else 14540 + self.instance
         geo = load_arena(self.arena)  # fcu-sim's geodetic origin: the arena file's
         fcu = ["fcu_sim", "--vehicle", self.vehicle, "--instance", str(self.instance),
-               "--api-port", str(api),
+               "--api-port", str(api), "--bind", self.fcu_host, "--api-host", self.fcc_host,
                "--speed", f"{self.speed:g}", "--seed", str(self.seed), "--vision", "mavlink",
                "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle",
                "--name", self.vehicle, f"--start={self.start_at[0]:g},{self.start_at[1]:g}",
@@ -95,11 +108,16 @@ class Launcher:
                *ls, *self._parent, *self.fcu_extra]
         if self.profile:
             fcu += ["--profile", self.profile]
-        self._spawn("fcu_sim", fcu)
-        self._spawn("fcc", ["fcc.process", "--vehicle", self.vehicle, "--fcu",
-                            f"udpin://127.0.0.1:{api}", "--zenoh-connect",
-                            self.zenoh, "--speed", f"{self.speed:g}", "--arena",
-                            str(load_arena(self.arena).source), *ls, *self._parent])
+        out["fcu_sim"] = fcu
+        out["fcc"] = ["fcc.process", "--vehicle", self.vehicle, "--fcu",
+                      f"udpin://{self.fcc_host}:{api}", "--zenoh-connect",
+                      self.zenoh, "--speed", f"{self.speed:g}", "--arena",
+                      str(geo.source), *ls, *self._parent]
+        return out
+
+    def start(self) -> Launcher:
+        for name, args in self.commands().items():
+            self._spawn(name, args)
         (self.run_dir / "pids.json").write_text(json.dumps(
             {c.name: c.proc.pid for c in self.children} | {"gcs": os.getpid()}))
         threading.Thread(target=self._watch, name="launcher-watch", daemon=True).start()

@@ -36,6 +36,8 @@ class LinkOptions:
     speed: float = 1.0  # sim time / wall time (processes only)
     instance: int = 0  # fcu-sim instance (MAVLink ports)
     zenoh_port: int = 7447
+    zenoh_endpoint: str | None = None  # the hub's endpoint (default tcp/127.0.0.1:zenoh_port)
+    allow_remote: bool = False  # endpoints off loopback (--allow-remote; needs the secret)
     api_port: int | None = None  # MAVLink API link (default 14540 + instance)
     fcu_extra: tuple[str, ...] = field(default_factory=tuple)
     wait: float = 60.0  # wall s to wait for the vehicle
@@ -50,7 +52,7 @@ class LinkOptions:
 
     @property
     def zenoh(self) -> str:
-        return f"tcp/127.0.0.1:{self.zenoh_port}"
+        return self.zenoh_endpoint or f"tcp/127.0.0.1:{self.zenoh_port}"
 
 
 class InProcessLink:
@@ -141,9 +143,9 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
                                 zenoh=opts.zenoh, fcu_extra=list(opts.fcu_extra),
                                 api_port=opts.api_port, arena=arena.source,
                                 lockstep=opts.lockstep, start_at=start,
-                                secret=secret.path).start()
+                                secret=secret.path, allow_remote=opts.allow_remote).start()
         node = GcsNode(arena, vehicle, speed=opts.speed, flightlog=flog,
-                       connect=[opts.zenoh],
+                       connect=[opts.zenoh], allow_remote=opts.allow_remote,
                        secret=launcher.secret if launcher is not None else None)
         watch = launcher.check if launcher is not None else None
         if opts.lockstep:

@@ -28,7 +28,13 @@ from learnfly.arena_secret import ArenaSecretError, add_secret_option, resolve
 from learnfly.clock import SimClock
 from learnfly.config import ConfigError
 from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
-from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
+from learnfly.transport import (
+    DEFAULT_ENDPOINT,
+    TransportError,
+    add_remote_option,
+    check_remote,
+    open_session,
+)
 
 log = logging.getLogger("mocap")
 TRUTH_MAX_SPEED = 50.0  # sim time / wall time the truth window allows (the runs use <= 10)
@@ -38,8 +44,10 @@ class MocapNode:
     """Truth in, poses out, one emulator per tracked body."""
 
     def __init__(self, arena, listen: list[str], seed: int = 0,
-                 vehicles: list[str] | None = None, lockstep: bool = False, secret=None):
+                 vehicles: list[str] | None = None, lockstep: bool = False, secret=None,
+                 allow_remote: bool = False):
         self.arena = arena
+        self.allow_remote = allow_remote  # endpoints off loopback (needs the secret)
         self.secret = secret  # learnfly.arena_secret.ArenaSecret: authenticated hub
         self.listen = listen
         order = list(arena.bodies.values()) if vehicles is None else list(vehicles)
@@ -61,7 +69,8 @@ class MocapNode:
         self._lock = threading.Lock()
 
     def start(self) -> MocapNode:
-        self.session = open_session(listen=self.listen, secret=self.secret)
+        self.session = open_session(listen=self.listen, secret=self.secret,
+                                    allow_remote=self.allow_remote)
         self.pubs = {b: self.session.declare_publisher(keys.mocap_key(b)) for b in self.emulators}
         self.marks = {b: self.session.declare_publisher(ls.mocap_key(b)) for b in self.emulators}
         self.subs = [self.session.declare_subscriber(keys.truth_key(v), self._handler(b))
@@ -153,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--arena", default="flyart", help="arena file (gcs/arenas) or path")
     p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
-                   help=f"Zenoh endpoint to listen on (default {DEFAULT_ENDPOINT})")
+                   help=f"Zenoh endpoint to listen on (repeatable; default "
+                        f"{DEFAULT_ENDPOINT}; another host's address needs --allow-remote)")
     p.add_argument("--vehicle", action="append", default=None,
                    help="track only these vehicles (default: every body of the arena)")
     p.add_argument("--seed", type=int, default=1, help="seed of the camera noise and dropouts "
@@ -163,13 +173,20 @@ def main(argv: list[str] | None = None) -> int:
                         "(docs/contracts.md)")
     add_parent_option(p)
     add_secret_option(p)
+    add_remote_option(p)
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
     a = p.parse_args(argv)
+    try:
+        secret = resolve(a.secret)
+        check_remote(a.allow_remote, secret)
+    except (ArenaSecretError, TransportError) as exc:
+        p.error(str(exc))
     logging.basicConfig(level=a.log_level, stream=sys.stderr,
                         format="%(asctime)s mocap %(levelname)s %(message)s")
     try:
         node = MocapNode(load_arena(a.arena), a.listen or [DEFAULT_ENDPOINT], a.seed,
-                         a.vehicle, lockstep=a.lockstep, secret=resolve(a.secret)).start()
+                         a.vehicle, lockstep=a.lockstep, secret=secret,
+                         allow_remote=a.allow_remote).start()
     except (ConfigError, TransportError, ArenaSecretError) as exc:
         print(f"gcs mocap: {exc}", file=sys.stderr)
         return 2

@@ -47,8 +47,10 @@ class GcsNode:
 
     def __init__(self, arena: Arena, vehicle: str, speed: float = 1.0,
                  connect: list[str] | None = None, flightlog: FlightLog | None = None,
-                 body: str | None = None, truth_name: str | None = None, secret=None):
+                 body: str | None = None, truth_name: str | None = None, secret=None,
+                 allow_remote: bool = False):
         self.arena = arena
+        self.allow_remote = allow_remote  # a hub off loopback (needs the secret)
         self.secret = resolve(secret)  # a path, else $LEARNFLY_ARENA_SECRET, else open
         self.vehicle = vehicle
         self.truth_name = truth_name or vehicle
@@ -80,7 +82,8 @@ class GcsNode:
 
     # ---- lifecycle ------------------------------------------------------------------
     def start(self) -> GcsNode:
-        self._session = open_session(connect=self.connect, secret=self.secret, role="gcs")
+        self._session = open_session(connect=self.connect, secret=self.secret, role="gcs",
+                                     allow_remote=self.allow_remote)
         s = self._session
         self._subs = [
             s.declare_subscriber(keys.truth_key(self.truth_name), self._on_truth),

@@ -1,9 +1,13 @@
-"""Zenoh sessions of learnfly: loopback-only peer configs, never Zenoh's defaults.
+"""Zenoh sessions of learnfly: explicit endpoints, loopback unless asked, never Zenoh's
+defaults.
 
 Zenoh's default config listens on every interface and joins multicast scouting; here a
-session is always a peer with explicit endpoints and multicast and gossip scouting off
-(docs/architecture.md, "Zenoh"). One side listens (``tcp/127.0.0.1:7447`` by default, the GCS), the
-others connect; several hosts need a ``zenohd`` router and ``connect`` endpoints only.
+session always has explicit endpoints and multicast and gossip scouting off
+(docs/architecture.md, "Zenoh"). One side listens (``tcp/127.0.0.1:7447`` by default, the
+hub ``gcs mocap``), the others connect. An endpoint off loopback is accepted only with
+``allow_remote`` (the ``--allow-remote`` flag of every CLI) and only on an authenticated
+arena: a remote link without the arena secret is refused (:func:`check_remote`; the arena on
+several hosts: docs/multi-host.md).
 
 Given the arena's secret (:mod:`learnfly.arena_secret`), the arena is authenticated (issue
 15): the hub (the session that listens) accepts only clients that prove a role's password
@@ -60,6 +64,48 @@ def _is_loopback(host: str) -> bool:
         return False
 
 
+REMOTE_NEEDS_SECRET = ("remote links need the arena secret (--secret FILE or "
+                       "$LEARNFLY_ARENA_SECRET): an open arena stays on loopback")
+
+
+def is_loopback_endpoint(endpoint: str) -> bool:
+    """Whether a (valid) endpoint's host is a loopback address."""
+    m = _ENDPOINT.match(endpoint)
+    return bool(m) and _is_loopback(m.group(2))
+
+
+def check_remote(allow_remote: bool, secret: ArenaSecret | None) -> None:
+    """``--allow-remote`` needs the arena secret: raise :class:`TransportError` otherwise."""
+    if allow_remote and secret is None:
+        raise TransportError(f"--allow-remote: {REMOTE_NEEDS_SECRET}")
+
+
+def check_host(host: str, allow_remote: bool = False, what: str = "address") -> str:
+    """Validate a MAVLink UDP host (an IPv4 address or ``localhost``): loopback, or any
+    named interface with ``allow_remote``; never a wildcard (name the interface)."""
+    if host == "localhost":
+        return "127.0.0.1"
+    try:
+        ip = ipaddress.IPv4Address(host)
+    except ValueError:
+        raise TransportError(f"{what} {host!r}: expected an IPv4 address, e.g. 127.0.0.1"
+                             ) from None
+    if ip.is_unspecified:
+        raise TransportError(f"{what} {host!r}: wildcard addresses are not allowed; name the "
+                             "interface (127.0.0.1 on one machine)")
+    if not ip.is_loopback and not allow_remote:
+        raise TransportError(f"{what} {host!r} is not on loopback; pass --allow-remote (with "
+                             "the arena secret) to use it")
+    return host
+
+
+def add_remote_option(parser) -> None:
+    """The ``--allow-remote`` flag of every arena CLI."""
+    parser.add_argument("--allow-remote", action="store_true",
+                        help="accept Zenoh endpoints and MAVLink addresses off loopback (the "
+                             "arena on several hosts, docs/multi-host.md); needs --secret")
+
+
 def check_endpoint(endpoint: str, allow_remote: bool = False) -> str:
     """Validate ``proto/host:port``; refuse wildcard hosts, and non-loopback hosts unless
     ``allow_remote``."""
@@ -75,7 +121,7 @@ def check_endpoint(endpoint: str, allow_remote: bool = False) -> str:
                              "allowed; name the interface (127.0.0.1 on one machine)")
     if not _is_loopback(host) and not allow_remote:
         raise TransportError(f"Zenoh endpoint {endpoint!r} is not on loopback; pass "
-                             "allow_remote (a router set-up) to use it")
+                             "--allow-remote (with the arena secret) to use it")
     return endpoint
 
 
@@ -124,10 +170,15 @@ def session_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
         raise TransportError("a Zenoh session needs at least one listen or connect endpoint")
     if mode not in ("peer", "router", "client"):
         raise TransportError(f"Zenoh mode {mode!r}: learnfly uses 'peer', 'client' or 'router'")
+    listen = [check_endpoint(e, allow_remote) for e in listen]
+    connect = [check_endpoint(e, allow_remote) for e in connect]
+    remote = [e for e in (*listen, *connect) if not is_loopback_endpoint(e)]
+    if remote and secret is None:
+        raise TransportError(f"Zenoh endpoint {remote[0]!r}: {REMOTE_NEEDS_SECRET}")
     cfg: dict = {
         "mode": mode,
-        "listen": {"endpoints": [check_endpoint(e, allow_remote) for e in listen]},
-        "connect": {"endpoints": [check_endpoint(e, allow_remote) for e in connect]},
+        "listen": {"endpoints": listen},
+        "connect": {"endpoints": connect},
         "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
     }
     if connect_timeout_ms is not None:
