@@ -27,7 +27,7 @@ class LockstepClock:
     """Grants in (Zenoh), reached marks out, the FCC's tick exchange on the API link."""
 
     def __init__(self, session, vehicle: str, link, handle, stopping=lambda: False):
-        self.link = link  # the API UdpLink (the FCC is its peer)
+        self.link = link  # the UdpLink the FCC is on (api, or onboard under gcs up)
         self.handle = handle  # handle(msg, link_name, t) -> None: the endpoint's input
         self.stopping = stopping  # () -> bool: the process is shutting down
         self.grant: ls.Grant | None = None
@@ -113,7 +113,7 @@ class LockstepClock:
                 if got is not None:
                     done = done or got == k
                     continue
-                self.handle(msg, "api", t)
+                self.handle(msg, self.link.name, t)
             if done:
                 break
         self.wait_wall += time.monotonic() - w0

@@ -144,6 +144,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "listen there)")
     m.add_argument("--gcs-bind-port", type=int, default=None, metavar="PORT",
                    help="GCS link local port (default 18570+i)")
+    m.add_argument("--onboard-port", type=int, default=None, metavar="PORT",
+                   help="open a second onboard link to --api-host:PORT (as PX4 SITL's onboard "
+                        "link, remote 14030+i; off by default): gcs up puts the FCC there and "
+                        "leaves the API link to your MAVSDK script; with --lockstep the FCC's "
+                        "tick exchange runs on it")
+    m.add_argument("--onboard-bind-port", type=int, default=None, metavar="PORT",
+                   help="that link's local port (default 14280+i, PX4 SITL's)")
     m.add_argument("--no-gcs-link", action="store_true", help="open the API link only")
     m.add_argument("--signing-key", default=None, metavar="FILE",
                    help="require MAVLink 2 signing on the GCS link with the key in FILE (64 "
@@ -178,7 +185,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error(f"--instance {args.instance}: must be in 0-99")
     if args.sysid is not None and not 1 <= args.sysid <= 255:
         parser.error(f"--sysid {args.sysid}: must be in 1-255")
-    for opt in ("api_port", "api_bind_port", "gcs_port", "gcs_bind_port"):
+    for opt in ("api_port", "api_bind_port", "gcs_port", "gcs_bind_port", "onboard_port",
+                "onboard_bind_port"):
         v = getattr(args, opt)
         if v is not None and not 1 <= v <= 65535:
             parser.error(f"--{opt.replace('_', '-')} {v}: must be a UDP port in 1-65535")

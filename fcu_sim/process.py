@@ -109,6 +109,10 @@ class FcuSimProcess:
         api = UdpLink("api", "onboard", (a.bind, a.api_bind_port or 14580 + i),
                       (a.api_host, a.api_port or 14540 + i), self.sysid)
         self.links["api"] = api
+        if a.onboard_port is not None:  # PX4 SITL's onboard link (gcs up: the FCC's)
+            self.links["onboard"] = UdpLink("onboard", "onboard",
+                                            (a.bind, a.onboard_bind_port or 14280 + i),
+                                            (a.api_host, a.onboard_port), self.sysid)
         if not a.no_gcs_link:
             self.links["gcs"] = UdpLink("gcs", "gcs", (a.bind, a.gcs_bind_port or 18570 + i),
                                         (a.gcs_host, a.gcs_port), self.sysid, signing_key=key)
@@ -152,7 +156,8 @@ class FcuSimProcess:
         def handle(msg, name: str, t: float) -> None:
             self._send(self.endpoint.handle(msg, name, t, time.time()))
 
-        self.lockstep = LockstepClock(self.zenoh.session, self.name, self.links["api"], handle,
+        fcc_link = self.links.get("onboard", self.links["api"])  # the link the FCC is on
+        self.lockstep = LockstepClock(self.zenoh.session, self.name, fcc_link, handle,
                                       stopping=lambda: self.stop)
         log.info("lockstep: waiting for the GCS's grants on %s", ls.GRANT_KEY)
 

@@ -4,6 +4,8 @@
             [--live [PORT]]                             # and a live Foxglove view
     gcs transfer MISSION.yaml [--inprocess | --spawn] [--speed K] [--seed S] [--out DIR]
     gcs up --vehicle antx [--speed K] [--seed S] [--live [PORT]]  # the arena, by hand
+    gcs fly MISSION.yaml --lockstep --zenoh tcp/ADDR:7447 --allow-remote --secret FILE
+                                                        # the arena on several hosts
     gcs fleet FLEET.yaml [--seed S] [--out DIR]        # several vehicles at once, lockstep
     gcs mocap [--arena flyart] [--listen tcp/127.0.0.1:7447]   # the cameras + Zenoh hub
     gcs learn RUN.mcap                                  # redo the learning from the log
@@ -74,11 +76,15 @@ def _fleet(args: argparse.Namespace) -> int:
 
 
 def _up(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from gcs import session
 
-    # by hand, QGroundControl and MAVProxy expect real time: free-running unless --lockstep
-    return session.up(args.vehicle, args.profile, args.arena,
-                      _link(args, "spawn", lockstep_default=False), args.seed, live=args.live)
+    # by hand, QGroundControl and MAVProxy expect real time: free-running unless --lockstep;
+    # the FCC on fcu-sim's onboard link, so that the API link is free for a MAVSDK script
+    fcc = args.fcc_port if args.fcc_port is not None else 14030 + args.instance
+    link = replace(_link(args, "spawn", lockstep_default=False), fcc_port=fcc)
+    return session.up(args.vehicle, args.profile, args.arena, link, args.seed, live=args.live)
 
 
 def _mocap(args: argparse.Namespace) -> int:
@@ -230,7 +236,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the hub (gcs mocap) listens on tcp/127.0.0.1:PORT (default 7447)")
     _remote_arguments(up)
     up.add_argument("--api-port", type=int, default=None, metavar="PORT",
-                    help="the MAVLink API link's UDP port (default 14540 + instance)")
+                    help="the MAVLink API link's UDP port, free for your MAVSDK script "
+                         "(default 14540 + instance)")
+    up.add_argument("--fcc-port", type=int, default=None, metavar="PORT",
+                    help="where the FCC listens: fcu-sim's onboard link (default 14030 + "
+                         "instance, PX4 SITL's onboard link; it binds 14280 + instance)")
     up.add_argument("--fcu-arg", action="append", default=[], metavar="ARG",
                     help="extra fcu-sim argument, e.g. --fcu-arg=--param=MPC_XY_P=1.2")
     up.add_argument("--secret", default=None, metavar="FILE",

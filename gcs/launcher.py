@@ -54,6 +54,7 @@ class Launcher:
     zenoh: str = "tcp/127.0.0.1:7447"
     fcu_extra: list[str] = field(default_factory=list)
     api_port: int | None = None  # the FCC listens, fcu-sim sends (default 14540 + instance)
+    fcc_port: int | None = None  # the FCC on fcu-sim's onboard link instead (gcs up: 14030+i)
     arena: str = "flyart"
     lockstep: bool = False  # every child on the arena's lockstep clock
     start_at: tuple[float, float] = (0.0, 0.0)  # where the vehicle stands at t = 0
@@ -101,6 +102,7 @@ class Launcher:
         geo = load_arena(self.arena)  # fcu-sim's geodetic origin: the arena file's
         fcu = ["fcu_sim", "--vehicle", self.vehicle, "--instance", str(self.instance),
                "--api-port", str(api), "--bind", self.fcu_host, "--api-host", self.fcc_host,
+               *(["--onboard-port", str(self.fcc_port)] if self.fcc_port is not None else []),
                "--speed", f"{self.speed:g}", "--seed", str(self.seed), "--vision", "mavlink",
                "--zenoh-connect", self.zenoh, "--setpoint-delay", "vehicle",
                "--name", self.vehicle, f"--start={self.start_at[0]:g},{self.start_at[1]:g}",
@@ -110,10 +112,25 @@ class Launcher:
             fcu += ["--profile", self.profile]
         out["fcu_sim"] = fcu
         out["fcc"] = ["fcc.process", "--vehicle", self.vehicle, "--fcu",
-                      f"udpin://{self.fcc_host}:{api}", "--zenoh-connect",
+                      f"udpin://{self.fcc_host}:{self.fcc_port or api}", "--zenoh-connect",
                       self.zenoh, "--speed", f"{self.speed:g}", "--arena",
                       str(geo.source), *ls, *self._parent]
         return out
+
+    def mavlink_ports(self) -> dict[str, int | None]:
+        """fcu-sim's MAVLink destination ports as started: ``api`` (MAVSDK's), ``gcs``
+        (QGroundControl's; None with ``--no-gcs-link``), ``fcc`` (where the FCC listens)."""
+        api = self.api_port if self.api_port is not None else 14540 + self.instance
+        gcs: int | None = 14550
+        extra = list(self.fcu_extra)
+        for k, arg in enumerate(extra):  # --gcs-port N or --gcs-port=N: the last one counts
+            if arg == "--no-gcs-link":
+                gcs = None
+            elif arg.startswith("--gcs-port=") and gcs is not None:
+                gcs = int(arg.split("=", 1)[1])
+            elif arg == "--gcs-port" and k + 1 < len(extra) and gcs is not None:
+                gcs = int(extra[k + 1])
+        return {"api": api, "gcs": gcs, "fcc": self.fcc_port or api}
 
     def start(self) -> Launcher:
         for name, args in self.commands().items():

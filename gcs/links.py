@@ -39,6 +39,7 @@ class LinkOptions:
     zenoh_endpoint: str | None = None  # the hub's endpoint (default tcp/127.0.0.1:zenoh_port)
     allow_remote: bool = False  # endpoints off loopback (--allow-remote; needs the secret)
     api_port: int | None = None  # MAVLink API link (default 14540 + instance)
+    fcc_port: int | None = None  # the FCC on fcu-sim's onboard link instead (gcs up)
     fcu_extra: tuple[str, ...] = field(default_factory=tuple)
     wait: float = 60.0  # wall s to wait for the vehicle
     truth_hz: float = 250.0  # in-process truth logging rate
@@ -143,7 +144,8 @@ def open_link(vehicle: str, profile: str | None, arena: Arena, seed: int, opts: 
                                 zenoh=opts.zenoh, fcu_extra=list(opts.fcu_extra),
                                 api_port=opts.api_port, arena=arena.source,
                                 lockstep=opts.lockstep, start_at=start,
-                                secret=secret.path, allow_remote=opts.allow_remote).start()
+                                secret=secret.path, allow_remote=opts.allow_remote,
+                                fcc_port=opts.fcc_port).start()
         node = GcsNode(arena, vehicle, speed=opts.speed, flightlog=flog,
                        connect=[opts.zenoh], allow_remote=opts.allow_remote,
                        secret=launcher.secret if launcher is not None else None)

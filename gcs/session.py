@@ -306,8 +306,12 @@ def up(vehicle: str, profile: str | None, arena_name: str, link: LinkOptions,
         s.record_arena(arena)
         with s.arena(vehicle, profile, arena, seed) as arena_link:
             node = arena_link.node
-            print(f"gcs up: {vehicle} in {arena.name}; logs and MCAP in {s.run_dir}. MAVLink "
-                  f"GCS link on udp 14550 (QGroundControl, MAVProxy). Ctrl-C stops.")
+            ports = arena_link.launcher.mavlink_ports()
+            gcs = "off" if ports["gcs"] is None else f"udp {ports['gcs']}"
+            print(f"gcs up: {vehicle} in {arena.name}; logs and MCAP in {s.run_dir}. MAVLink: "
+                  f"GCS link on {gcs} (QGroundControl, MAVProxy); API link on udp "
+                  f"{ports['api']}, free for your MAVSDK script (udpin://127.0.0.1:"
+                  f"{ports['api']}); the FCC is on udp {ports['fcc']}. Ctrl-C stops.")
             lockstep = getattr(arena_link, "clock", None) is not None
             next_line = 0.0
             try:

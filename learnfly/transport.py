@@ -24,6 +24,7 @@ import ipaddress
 import json
 import os
 import re
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -222,7 +223,7 @@ def open_session(listen: Sequence[str] = (), connect: Sequence[str] = (),
     if secret is not None and listen:
         fd, dictionary = tempfile.mkstemp(prefix="learnfly-arena-", suffix=".dict")
         with os.fdopen(fd, "w") as f:
-            f.write("".join(f"{r}:{secret.password(r)}\n" for r in ROLES))
+            f.write(_dictionary_text(secret))
     try:
         cfg = session_config(listen, connect, allow_remote, mode=mode, secret=secret,
                              role=role, dictionary_file=dictionary)
@@ -240,3 +241,63 @@ def open_session(listen: Sequence[str] = (), connect: Sequence[str] = (),
     finally:
         if dictionary is not None:
             os.unlink(dictionary)
+
+
+def hub_config(listen: Sequence[str], dictionary_file: str) -> dict:
+    """The authenticated hub's Zenoh config (what ``gcs mocap --secret`` opens) for
+    ``listen``, with its ``user:password`` dictionary in ``dictionary_file``: shipped as
+    ``configs/zenoh-hub.json5`` (docs/multi-host.md)."""
+    if not listen:
+        raise TransportError("the hub needs at least one listen endpoint")
+    return {"mode": "peer",
+            "listen": {"endpoints": [check_endpoint(e, allow_remote=True) for e in listen]},
+            "connect": {"endpoints": []},
+            "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+            "transport": {"auth": {"usrpwd": {"dictionary_file": dictionary_file}}},
+            "access_control": access_control()}
+
+
+def write_dictionary(secret: ArenaSecret, path: str) -> None:
+    """The hub's ``user:password`` lines for ``secret`` (mode 0600, never overwritten)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(_dictionary_text(secret))
+
+
+def _dictionary_text(secret: ArenaSecret) -> str:
+    return "".join(f"{r}:{secret.password(r)}\n" for r in ROLES)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m learnfly.transport hub-config --listen EP [--dictionary FILE]`` prints
+    the hub's config (JSON5); ``dictionary --secret FILE --out DICT`` writes its
+    dictionary."""
+    import argparse
+
+    from learnfly.arena_secret import ArenaSecretError, load
+
+    p = argparse.ArgumentParser(prog="python -m learnfly.transport")
+    sub = p.add_subparsers(dest="what", required=True)
+    hc = sub.add_parser("hub-config", help="print the authenticated hub's Zenoh config")
+    hc.add_argument("--listen", action="append", required=True, metavar="ENDPOINT")
+    hc.add_argument("--dictionary", default="arena.dict", metavar="FILE",
+                    help="the user:password file (default arena.dict)")
+    dc = sub.add_parser("dictionary", help="write the hub's user:password file")
+    dc.add_argument("--secret", required=True, metavar="FILE")
+    dc.add_argument("--out", required=True, metavar="FILE")
+    a = p.parse_args(argv)
+    try:
+        if a.what == "hub-config":
+            print("// the learnfly hub (gcs mocap --secret) written out: python -m "
+                  "learnfly.transport hub-config\n" + json.dumps(
+                      hub_config(a.listen, a.dictionary), indent=2))
+        else:
+            write_dictionary(load(a.secret), a.out)
+    except (TransportError, ArenaSecretError, OSError) as exc:
+        print(f"learnfly.transport: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

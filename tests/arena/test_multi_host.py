@@ -198,7 +198,7 @@ def test_allow_remote_without_a_secret_is_refused_in_one_line():
     for argv in (["fcu_sim", "--allow-remote"], ["fcc.process", "--allow-remote"],
                  ["gcs.cli", "mocap", "--allow-remote"],
                  ["gcs.cli", "fly", "missions/eight_antx_silc.yaml", "--allow-remote",
-                  "--zenoh", "tcp/10.231.97.1:7447"]):
+                  "--zenoh", f"tcp/{SUBNET}.1:{ArenaPorts.probe().zenoh}"]):
         out = subprocess.run([sys.executable, "-m", *argv], cwd=REPO, capture_output=True,
                              text=True, timeout=60, env=env)
         # argparse's usage lines, then the one line of the refusal
@@ -209,7 +209,7 @@ def test_allow_remote_without_a_secret_is_refused_in_one_line():
 
 def test_remote_endpoint_needs_the_flag_and_names_it():
     env = {k: v for k, v in os.environ.items() if k != arena_secret.ENV}
-    out = subprocess.run([sys.executable, "-m", "fcc.process", "--zenoh-connect",
-                          f"tcp/{SUBNET}.1:7447"], cwd=REPO, capture_output=True, text=True,
-                         timeout=60, env=env)
+    endpoint = f"tcp/{SUBNET}.1:{ArenaPorts.probe().zenoh}"  # nothing is opened
+    out = subprocess.run([sys.executable, "-m", "fcc.process", "--zenoh-connect", endpoint],
+                         cwd=REPO, capture_output=True, text=True, timeout=60, env=env)
     assert out.returncode == 2 and "--allow-remote" in out.stderr.splitlines()[-1]
