@@ -24,7 +24,10 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.timeout(120)
-def test_up_banner_names_its_ports_and_the_api_link_is_free(tmp_path):
+@pytest.mark.parametrize("clock", ["--free-run", "--lockstep"])
+def test_up_banner_names_its_ports_and_the_api_link_is_free(tmp_path, clock):
+    """Free-running (MAVSDK's FCC) and lockstep (the FCC's tick exchange on the onboard
+    link: the banner comes only once the lockstep arena is ready)."""
     import socket
 
     zenoh, api, api_bind, fcc, fcc_bind, gcs, gcs_bind = (
@@ -33,7 +36,7 @@ def test_up_banner_names_its_ports_and_the_api_link_is_free(tmp_path):
              "--gcs-port": gcs, "--gcs-bind-port": gcs_bind}
     proc = subprocess.Popen(
         [sys.executable, "-m", "gcs.cli", "up", "--vehicle", "antx", "--zenoh-port", str(zenoh),
-         "--api-port", str(api), "--fcc-port", str(fcc),
+         "--api-port", str(api), "--fcc-port", str(fcc), clock,
          *(f"--fcu-arg={k}={v}" for k, v in extra.items())],
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         env=dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=str(REPO)))
@@ -50,7 +53,9 @@ def test_up_banner_names_its_ports_and_the_api_link_is_free(tmp_path):
         assert f"API link on udp {api}, free for your MAVSDK script" in banner
         assert f"the FCC is on udp {fcc}." in banner
         (fcc_log,) = tmp_path.glob("runs/up-antx-*/fcc.log")
-        assert "FCU connected" in fcc_log.read_text()  # MAVSDK found fcu-sim on its port
+        text = fcc_log.read_text()  # the FCC found fcu-sim on its port
+        assert ("FCU connected" if clock == "--free-run" else f"API link on udp 127.0.0.1:{fcc}"
+                ) in text, text
         # the user's own script on the API port: no "address in use", and the autopilot
         mav = mavutil.mavlink_connection(f"udpin:127.0.0.1:{api}", source_system=245)
         try:
