@@ -1,7 +1,7 @@
 """``gcs up`` leaves the API link to the user (issue 17, item 8): the FCC listens on
-fcu-sim's onboard link (PX4 SITL's 14030 + i), so a script of one's own binds the API port
-(PX4 SITL's 14540 + i, MAVSDK's ``udpin://127.0.0.1:14540``) and hears the autopilot; the
-banner names the ports the arena really uses."""
+fcu-sim's onboard link (PX4 SITL's onboard port), so a script of one's own binds the API
+port (PX4 SITL's offboard port, where MAVSDK listens) and hears the autopilot; the banner
+names the ports the arena really uses. Every port is probed (tests/ports.py)."""
 
 from __future__ import annotations
 
