@@ -30,7 +30,13 @@ from learnfly.arena_secret import ArenaSecretError, add_secret_option, resolve
 from learnfly.clock import SimClock
 from learnfly.config import ConfigError
 from learnfly.supervision import OrphanExit, ParentWatch, add_parent_option
-from learnfly.transport import DEFAULT_ENDPOINT, TransportError, open_session
+from learnfly.transport import (
+    DEFAULT_ENDPOINT,
+    TransportError,
+    add_remote_option,
+    check_remote,
+    open_session,
+)
 
 log = logging.getLogger("mocap")
 TRUTH_MAX_SPEED = 50.0  # sim time / wall time the truth window allows (the runs use <= 10)
@@ -40,8 +46,10 @@ class MocapNode:
     """Truth in, poses out, one emulator per tracked body."""
 
     def __init__(self, arena, listen: list[str], seed: int = 0,
-                 vehicles: list[str] | None = None, lockstep: bool = False, secret=None):
+                 vehicles: list[str] | None = None, lockstep: bool = False, secret=None,
+                 allow_remote: bool = False):
         self.arena = arena
+        self.allow_remote = allow_remote  # endpoints off loopback (needs the secret)
         self.secret = secret  # learnfly.arena_secret.ArenaSecret: authenticated hub
         self.listen = listen
         order = list(arena.bodies.values()) if vehicles is None else list(vehicles)
@@ -65,7 +73,8 @@ class MocapNode:
         self.camera = None if lockstep else CameraTimer()
 
     def start(self) -> MocapNode:
-        self.session = open_session(listen=self.listen, secret=self.secret)
+        self.session = open_session(listen=self.listen, secret=self.secret,
+                                    allow_remote=self.allow_remote)
         self.pubs = {b: self.session.declare_publisher(keys.mocap_key(b)) for b in self.emulators}
         self.marks = {b: self.session.declare_publisher(ls.mocap_key(b)) for b in self.emulators}
         self.subs = [self.session.declare_subscriber(keys.truth_key(v), self._handler(b))
@@ -161,7 +170,7 @@ def _wait_orphan(node: MocapNode, parent: ParentWatch | None, stop: threading.Ev
                 return
 
 
-def _real_source(a: argparse.Namespace):
+def _real_source(a: argparse.Namespace, secret):
     """The hub fed by a real mocap system (gcs.mocap_source)."""
     from gcs.mocap_source import MocapSourceError, RealMocapNode, SourceOptions
 
@@ -169,7 +178,8 @@ def _real_source(a: argparse.Namespace):
         raise MocapSourceError("--lockstep needs the emulator: a real mocap system runs on "
                                "its own clock")
     opts = SourceOptions.parse(a.source, a.source_opt, a.source_frame, a.source_body)
-    return RealMocapNode(opts, a.listen or [DEFAULT_ENDPOINT], resolve(a.secret)).start()
+    return RealMocapNode(opts, a.listen or [DEFAULT_ENDPOINT], secret,
+                         allow_remote=a.allow_remote).start()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -177,7 +187,8 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--arena", default="flyart", help="arena file (gcs/arenas) or path")
     p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
-                   help=f"Zenoh endpoint to listen on (default {DEFAULT_ENDPOINT})")
+                   help=f"Zenoh endpoint to listen on (repeatable; default "
+                        f"{DEFAULT_ENDPOINT}; another host's address needs --allow-remote)")
     p.add_argument("--vehicle", action="append", default=None,
                    help="track only these vehicles (default: every body of the arena)")
     p.add_argument("--seed", type=int, default=1, help="seed of the camera noise and dropouts "
@@ -197,16 +208,23 @@ def main(argv: list[str] | None = None) -> int:
                    help="publish the system's rigid body NAME as arena body BODY")
     add_parent_option(p)
     add_secret_option(p)
+    add_remote_option(p)
     p.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
     a = p.parse_args(argv)
+    try:
+        secret = resolve(a.secret)
+        check_remote(a.allow_remote, secret)
+    except (ArenaSecretError, TransportError) as exc:
+        p.error(str(exc))
     logging.basicConfig(level=a.log_level, stream=sys.stderr,
                         format="%(asctime)s mocap %(levelname)s %(message)s")
     try:
         if a.source != "emulator":
-            node = _real_source(a)
+            node = _real_source(a, secret)
         else:
             node = MocapNode(load_arena(a.arena), a.listen or [DEFAULT_ENDPOINT], a.seed,
-                             a.vehicle, lockstep=a.lockstep, secret=resolve(a.secret)).start()
+                             a.vehicle, lockstep=a.lockstep, secret=secret,
+                             allow_remote=a.allow_remote).start()
     except (ConfigError, TransportError, ArenaSecretError, ValueError) as exc:
         print(f"gcs mocap: {exc}", file=sys.stderr)
         return 2

@@ -117,10 +117,12 @@ def connect(opts: SourceOptions):
 class RealMocapNode:
     """The Zenoh hub with poses from a real mocap system (see the module docstring)."""
 
-    def __init__(self, opts: SourceOptions, listen: list[str], secret=None):
+    def __init__(self, opts: SourceOptions, listen: list[str], secret=None,
+                 allow_remote: bool = False):
         self.opts = opts
         self.listen = listen
         self.secret = secret
+        self.allow_remote = allow_remote
         self.published = 0
         self.skipped: Counter[str] = Counter()  # frames not published, per reason
         self._stop = threading.Event()
@@ -129,7 +131,8 @@ class RealMocapNode:
 
     def start(self) -> RealMocapNode:
         self.mocap = connect(self.opts)
-        self.session = open_session(listen=self.listen, secret=self.secret)
+        self.session = open_session(listen=self.listen, secret=self.secret,
+                                    allow_remote=self.allow_remote)
         self.pubs: dict[str, object] = {}
         self._sn = iter(range(1 << 62))
         self._thread = threading.Thread(target=self._run, name="mocap-source", daemon=True)
