@@ -200,7 +200,11 @@ class LockstepFcc:
         return None
 
     def _wait_inputs(self, t: float) -> None:
-        """Until the cameras' mark for ``t`` and a grant beyond ``t`` (or their release)."""
+        """Until the cameras' mark for ``t`` and a grant beyond ``t`` (or their release).
+        The cameras count as silent only while this tick waits for them: after a stall of
+        the whole arena (no grant, so no truth, so no marks) their last mark is old, yet
+        they answer the first tick after it."""
+        wait_start = time.monotonic()
         with self._cond:
             while not self.stop.is_set():
                 mocap_ok = self.mocap_released or (self.mocap_t >= t - 1e-9
@@ -215,7 +219,7 @@ class LockstepFcc:
                 if mocap_ok and grant_ok:
                     return
                 now = time.monotonic()
-                if not mocap_ok and now - self.mocap_wall > ls.SILENT_WALL:
+                if not mocap_ok and now - max(self.mocap_wall, wait_start) > ls.SILENT_WALL:
                     self.mocap_released = True
                     log.warning("lockstep: no mocap mark for %g s of wall time (gcs mocap "
                                 "gone?): going on without the cameras", ls.SILENT_WALL)

@@ -145,6 +145,11 @@ class FlightRecorder:
         if self._w is not None and not self._full:
             self._w.text(severity, round(t * 1e6), text)
 
+    def flush(self) -> None:
+        """Write what is buffered of the file being recorded (its size is then true)."""
+        if self._file is not None:
+            self._file.flush()
+
     def close(self) -> None:
         if self._file is not None:
             self._file.close()

@@ -112,6 +112,12 @@ class Endpoint:
             self.recorder = None
             self.events.append(f"onboard log stopped: {exc}")
 
+    def sync_log(self, t: float, wall: float) -> None:
+        """Bring the onboard log up to the commander's state now, its file flushed."""
+        self._record(t, wall)
+        if self.recorder is not None:
+            self.recorder.flush()
+
     def close(self) -> None:
         """Close the onboard log being written (the shell's exit)."""
         if self.recorder is not None:
@@ -179,7 +185,10 @@ class Endpoint:
 
     def _command(self, msg, command: int, p: list[float], link, t, wall, is_int) -> Out:
         self.counters["commands"] += 1
+        armed = self.sim.commander.armed
         result, extra = run_command(self, command, p, link, t, wall)
+        if self.sim.commander.armed != armed:  # the onboard log opens / closes before the
+            self._record(t, wall)  # ACK: a client's next request (a re-arm, a log list) sees it
         return self._ack(msg, command, result, link) + extra
 
     def on_set_mode(self, msg, link, t, wall):

@@ -120,7 +120,13 @@ class LogServer:
 
 
 def on_log_request_list(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:
-    return ep.logs.on_list(ep, msg, link) if ep.for_us(msg) else []
+    if not ep.for_us(msg):
+        return []
+    # the onboard log as of now: a disarm handled earlier in this tick closes its file
+    # before the scan (else a client listing right after the disarm's ACK got the size
+    # of a file still being written), and a file being written is listed as flushed
+    ep.sync_log(t, wall)
+    return ep.logs.on_list(ep, msg, link)
 
 
 def on_log_request_data(ep: Endpoint, msg, link: str, t: float, wall: float) -> Out:

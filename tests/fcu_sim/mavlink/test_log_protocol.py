@@ -73,7 +73,7 @@ def test_raw_pymavlink_list_partial_data_unknown_ids_end_and_erase(fcu_sim, tmp_
         _arm_for(c, 2.0)
         _arm_for(c, 3.0)
         files = sorted(log_dir.glob("*/*.ulg"))
-        assert len(files) == 2
+        assert len(files) == 2, (files, list(log_dir.rglob("*")))
         entries = _entries(c)
         assert [(e.id, e.num_logs, e.last_log_num) for e in entries] == [(0, 2, 1), (1, 2, 1)]
         for e, f in zip(entries, files, strict=True):
