@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
 
 import fcc.process  # noqa: E402
 from fcc.actions import VisionPose  # noqa: E402
@@ -27,33 +26,11 @@ from fcc.process import FccProcess, parse_args  # noqa: E402
 from learnfly import keys  # noqa: E402
 from learnfly import messages as msg  # noqa: E402
 from learnfly.transport import open_session  # noqa: E402
-from tests.ports import free_port, zenoh_endpoint  # noqa: E402
+from tests.ports import zenoh_endpoint  # noqa: E402
 
 PERIOD = 0.01  # s of capture time between poses (the arena's 100 Hz)
 POSES = 60
 POLL = 2.0  # s: the loop's poll period in this test
-
-
-@pytest.fixture
-def autopilot():
-    """A pymavlink autopilot heartbeating to a free port that MAVSDK listens on."""
-    port = free_port()
-    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,
-                                      source_component=1)
-    conn.port_for_mavsdk = port
-    stop = threading.Event()
-
-    def beat() -> None:
-        while not stop.is_set():
-            conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR,
-                                    mavutil.mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0)
-            stop.wait(0.2)
-    th = threading.Thread(target=beat, daemon=True)
-    th.start()
-    yield conn
-    stop.set()
-    th.join()
-    conn.close()
 
 
 @pytest.mark.timeout(90)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import threading
 import time
 from types import SimpleNamespace
 
@@ -23,7 +22,6 @@ from pymavlink import mavutil  # noqa: E402
 from fcc import actions as act  # noqa: E402
 from fcc import mavlink_encoding as enc  # noqa: E402
 from fcc.mavsdk_executor import MavsdkExecutor, fcu_time, read_fcu  # noqa: E402
-from tests.ports import free_port  # noqa: E402
 
 NAN = math.nan
 CASES = [
@@ -56,29 +54,6 @@ def _matches(expected, msg) -> bool:
         if not _same(getattr(expected, name), getattr(msg, name)):
             return False
     return True
-
-
-@pytest.fixture
-def autopilot():
-    """A pymavlink autopilot (sysid 1, comp 1) heartbeating to the FCC's MAVSDK port (a
-    free one: ``autopilot.port_for_mavsdk``)."""
-    port = free_port()
-    conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,
-                                      source_component=1)
-    conn.port_for_mavsdk = port
-    stop = threading.Event()
-
-    def beat() -> None:
-        while not stop.is_set():
-            conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR,
-                                    mavutil.mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0)
-            stop.wait(0.2)
-    th = threading.Thread(target=beat, daemon=True)
-    th.start()
-    yield conn
-    stop.set()
-    th.join()
-    conn.close()
 
 
 @pytest.mark.timeout(60)

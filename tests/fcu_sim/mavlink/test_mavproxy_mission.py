@@ -31,7 +31,9 @@ def _wpl(points, command=16, frame=3) -> str:
 
 @pytest.mark.timeout(150)
 def test_mavproxy_wp_load_mode_mission_flies_it_and_fence_load(fcu_sim, tmp_path):
-    sim = fcu_sim(INSTANCE, "--no-zenoh", "--speed", "2")
+    # speed 1: MAVProxy under load took 4.8 s of wall for 4 items, and the mission
+    # protocol times out after 5 s of sim time (PX4 SITL too), i.e. 2.5 s at speed 2
+    sim = fcu_sim(INSTANCE, "--no-zenoh", "--speed", "1")
     (tmp_path / "mission.txt").write_text(_wpl(WAYPOINTS))
     fence = [(-5.0, -2.5, 0.0), (5.0, -2.5, 0.0), (5.0, 2.5, 0.0), (-5.0, 2.5, 0.0)]
     (tmp_path / "fence.txt").write_text(_wpl(fence, command=5001, frame=0).replace(
