@@ -238,4 +238,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
 
 if __name__ == "__main__":
-    main()
+    # run the importable copy: a Dask cluster unpickles the tasks by module name
+    # (studies.table_10_2), which a worker can import and `__main__` it cannot
+    from studies.table_10_2 import main as _main
+
+    _main()

@@ -155,4 +155,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # run the importable copy: a Dask cluster unpickles the tasks by module name
+    # (studies.table_6_2_variants), which a worker can import and `__main__` it cannot
+    from studies.table_6_2_variants import main as _main
+
+    sys.exit(_main())
