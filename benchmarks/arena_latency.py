@@ -76,6 +76,21 @@ def latencies(log_text: str) -> dict:
             "latency_max_ms": float(m.group(3)), "latency_samples": int(m.group(4))}
 
 
+def airborne(launcher, node, altitude: float) -> ZenohLink:
+    """Start the arena, arm and take off to ``altitude`` m; the link once it is up there."""
+    launcher.start()
+    node.start()
+    while not node.wait_for_vehicle(1.0):
+        launcher.check()
+    link = ZenohLink(node, watch=launcher.check)
+    link.advance(1.0)
+    link.command(cmds.Arm())
+    link.advance(1.0)
+    link.command(cmds.Takeoff(altitude=altitude))
+    link.advance(6.0)
+    return link
+
+
 def hover(workdir: Path, seconds: float) -> dict:
     """Take off, hover ``seconds`` of sim time at ``--speed 1`` free-running, land: the
     fusion latency fcu-sim measured, the wall time and each process's CPU time."""
@@ -85,16 +100,7 @@ def hover(workdir: Path, seconds: float) -> dict:
     load0, wall0, cpu0 = os.getloadavg()[0], time.monotonic(), time.process_time()
     cpu = {}
     try:
-        launcher.start()
-        node.start()
-        while not node.wait_for_vehicle(1.0):
-            launcher.check()
-        link = ZenohLink(node, watch=launcher.check)
-        link.advance(1.0)
-        link.command(cmds.Arm())
-        link.advance(1.0)
-        link.command(cmds.Takeoff(altitude=1.5))
-        link.advance(6.0)
+        link = airborne(launcher, node, 1.5)
         link.advance(seconds)
         link.command(cmds.Land())
         link.advance(6.0)
@@ -125,16 +131,7 @@ def fly(speed: float, workdir: Path) -> dict:
     run.mkdir()
     launcher, node = arena(run, speed)
     try:
-        launcher.start()
-        node.start()
-        while not node.wait_for_vehicle(1.0):
-            launcher.check()
-        link = ZenohLink(node, watch=launcher.check)
-        link.advance(1.0)
-        link.command(cmds.Arm())
-        link.advance(1.0)
-        link.command(cmds.Takeoff(altitude=2.0))
-        link.advance(6.0)
+        link = airborne(launcher, node, 2.0)
         ref = EightShape()
         link.command(cmds.Goto(position=ref.start.tolist(), yaw=0.0))
         link.advance(8.0)

@@ -9,6 +9,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+import numpy as np
+
 from gcs.arena import load_arena
 from gcs.launcher import Launcher
 from gcs.process import GcsNode, ZenohLink
@@ -68,6 +70,20 @@ def _take_off_to(link, position, settle: float) -> None:
     link.command(cmds.Goto(position=[float(x) for x in position], yaw=0.0))
     link.advance(settle)
     assert link.mode() == "OFFBOARD"
+
+
+def gcs_still_flies(link, target, seconds: float = 6.0, tolerance: float = 0.10) -> float:
+    """After an attack: the GCS's own ``goto target`` is flown (the worst distance from
+    ``target`` over the last second of ``seconds``, below ``tolerance``), then it lands."""
+    link.command(cmds.Goto(position=[float(x) for x in target], yaw=0.0))
+    link.advance(seconds)
+    _, p = link.frames_since(link.now() - 1.0)
+    err = float(np.max(np.linalg.norm(p - np.asarray(target, dtype=float), axis=1)))
+    print(f"the GCS's goto {list(target)}: within {100 * err:.1f} cm after {seconds:g} s")
+    assert err < tolerance
+    link.command(cmds.Land())
+    assert until(link, lambda: not link.flying(), 20.0)
+    return err
 
 
 def alive(pid: int) -> bool:

@@ -14,8 +14,7 @@ import pytest
 from learnfly import arena_secret, keys
 from learnfly import commands as cmds
 from learnfly.transport import TransportError, open_session
-from tests.arena_kit import hovering_lockstep
-from tests.sim_wait import until
+from tests.arena_kit import gcs_still_flies, hovering_lockstep
 
 HOVER = np.array([0.0, 0.0, -2.0])
 AWAY = [1.5, 0.0, -2.0]
@@ -88,14 +87,6 @@ def test_only_the_secret_flies_the_arena(tmp_path, arena_ports):
               f"fcc-role session {heard['rogue']}, GCS truth {node.truth_count}")
         assert dev < 0.10 and st.get("state") == "goto" and st.get("fcu_mode") == "OFFBOARD"
         assert heard == {"peer": 0, "rogue": 0}
-        # the GCS with the secret still flies
-        link.command(cmds.Goto(position=AWAY, yaw=0.0))
-        link.advance(6.0)
-        _, p = link.frames_since(link.now() - 1.0)
-        err = float(np.max(np.linalg.norm(p - AWAY, axis=1)))
-        print(f"the GCS's goto {AWAY}: within {100 * err:.1f} cm after 6 s")
-        assert err < 0.10
-        link.command(cmds.Land())
-        assert until(link, lambda: not link.flying(), 20.0)
+        gcs_still_flies(link, AWAY)  # the GCS with the secret still flies
     hub_log = (tmp_path / "run" / "mocap.log").read_text()
     assert "Traceback" not in hub_log

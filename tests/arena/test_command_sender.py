@@ -23,6 +23,7 @@ from learnfly import arena_secret, keys
 from learnfly import commands as cmds
 from learnfly.command_auth import CommandSigner
 from learnfly.transport import open_session
+from tests.arena_kit import gcs_still_flies
 from tests.sim_wait import until
 
 SPEED = 1.0  # once the lockstep releases the arena (the landing at the end)
@@ -106,14 +107,7 @@ def test_the_fcc_drops_commands_without_the_gcs_mac(tmp_path, arena_ports):
         assert dropped() == sent
         assert dev < 0.10 and st.get("state") == "goto" and st.get("fcu_mode") == "OFFBOARD"
         assert 1 <= lines <= 10  # rate-limited: one line per key and reason per second
-        link.command(cmds.Goto(position=AWAY, yaw=0.0))  # the GCS, signed, still flies
-        link.advance(6.0)
-        _, p = link.frames_since(link.now() - 1.0)
-        err = float(np.max(np.linalg.norm(p - AWAY, axis=1)))
-        print(f"the GCS's goto {AWAY}: within {100 * err:.1f} cm after 6 s")
-        assert err < 0.10
-        link.command(cmds.Land())
-        assert until(link, lambda: not link.flying(), 20.0)
+        gcs_still_flies(link, AWAY)  # the GCS, signed, still flies
     finally:
         for s in sessions:
             s.close()
