@@ -27,7 +27,7 @@ from numba import njit
 
 from fcu_sim import kalman
 from fcu_sim.physics.rotation import (
-    quat_multiply,
+    quat_multiply_t,
     quat_to_euler,
     wrap_pi,
 )
@@ -210,19 +210,18 @@ def attitude_predict(q, gyro_bias, rates, acc_ned, acc, gyro, accel, dt, k_tilt,
 def yaw_pull(q, yaw_meas, gain):
     """Rotate ``q`` about world down by ``gain`` times the heading error (in place)."""
     err = wrap_pi(yaw_meas - quat_to_euler(q)[2])
-    dq = np.array([math.cos(0.5 * gain * err), 0.0, 0.0, math.sin(0.5 * gain * err)])
-    q[:] = quat_multiply(dq, q)
+    dq = (math.cos(0.5 * gain * err), 0.0, 0.0, math.sin(0.5 * gain * err))
+    q[0], q[1], q[2], q[3] = quat_multiply_t(dq, (q[0], q[1], q[2], q[3]))
 
 
 @njit(cache=True)
 def position_predict(x, P, F, B, Q, acc, acc_ned):
     """Kalman prediction with the mean rotated specific force ``acc[:3] / acc[3]`` plus
     gravity as input; resets the sum and writes the kinematic acceleration ``acc_ned``."""
-    a = acc[:3] / acc[3]
-    a[2] += G
+    a = (acc[0] / acc[3], acc[1] / acc[3], acc[2] / acc[3] + G)
     acc[:] = 0.0
-    kalman.predict(x, P, F, B, Q, a)
     for i in range(3):
+        kalman.predict_axis(x, P, F, B, Q, i, a[i])
         acc_ned[i] = a[i] - x[i, 2]
 
 
@@ -230,6 +229,12 @@ def position_predict(x, P, F, B, Q, acc, acc_ned):
 def position_fuse(x, P, z, mask, r):
     """Fuse the position fix ``z`` on the axes of ``mask`` (variance ``r``); False if no
     axis is selected or a selected component is not finite."""
+    return position_fuse_t(x, P, (z[0], z[1], z[2]), (mask[0], mask[1], mask[2]), r)
+
+
+@njit(cache=True)
+def position_fuse_t(x, P, z, mask, r):
+    """:func:`position_fuse` with ``z`` and ``mask`` as 3-tuples (no allocation)."""
     if not (mask[0] or mask[1] or mask[2]):
         return False
     for axis in range(3):

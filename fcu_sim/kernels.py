@@ -29,11 +29,11 @@ import numpy as np
 from numba import njit, prange
 
 from fcu_sim.control.allocation import allocate_with_priorities, thrust_curve_inverse
-from fcu_sim.control.attitude import attitude_rate_setpoint, thrust_to_attitude
-from fcu_sim.control.filters import derivative_lp1p, lp2p_apply
-from fcu_sim.control.position import position_control_checked
+from fcu_sim.control.attitude import attitude_rate_setpoint, thrust_to_attitude_t
+from fcu_sim.control.filters import derivative_lp1p_update, lp2p_apply
+from fcu_sim.control.position import position_control_step, thrust_finite
 from fcu_sim.control.rate import rate_update
-from fcu_sim.estimator import attitude_predict, position_fuse, position_predict, yaw_pull
+from fcu_sim.estimator import attitude_predict, position_fuse_t, position_predict, yaw_pull
 from fcu_sim.physics.quadrotor import rk4_inplace
 from fcu_sim.physics.rotation import quat_to_dcm, quat_to_euler
 from fcu_sim.physics.sensors import imu_sample
@@ -135,29 +135,41 @@ def vision_poll(xb, noise, vidx, pend, npend, ev, q_est, yaw_aligned, x_kf, P):
     (:meth:`Estimator.fuse_position`, source 'vision'). The caller checks ``vidx`` < block."""
     i = vidx[0]
     yaw = quat_to_euler(xb[6:10])[2]
-    s = np.empty(4)
-    for a in range(3):
-        s[a] = xb[a] + ev[EV_POS_STD] * noise[i, a]
-    s[3] = yaw + ev[EV_YAW_STD] * noise[i, 3]
+    std = ev[EV_POS_STD]
+    s = (xb[0] + std * noise[i, 0], xb[1] + std * noise[i, 1], xb[2] + std * noise[i, 2],
+         yaw + ev[EV_YAW_STD] * noise[i, 3])
     vidx[0] = i + 1
-    d = pend.shape[0]
-    if d > 0:
-        if npend[0] < d:  # the first fixes are still in flight
-            pend[npend[0]] = s
-            npend[0] += 1
-            return
-        out = pend[0].copy()
-        for j in range(d - 1):
-            pend[j] = pend[j + 1]
-        pend[d - 1] = s
-        s = out
+    delivered, s = _vision_delay(pend, npend, s)
+    if not delivered:
+        return
     if ev[EV_YAW_ON] != 0.0 and math.isfinite(s[3]):  # Estimator.fuse_yaw
         gain = min(1.0, 2.0 * 0.02) if yaw_aligned[0] != 0.0 else 1.0
         yaw_pull(q_est, s[3], gain)
         yaw_aligned[0] = 1.0
-    mask = np.empty(3, dtype=np.bool_)
-    mask[0], mask[1], mask[2] = ev[EV_MASK_X] != 0.0, ev[EV_MASK_Y] != 0.0, ev[EV_MASK_Z] != 0.0
-    position_fuse(x_kf, P, s[:3].copy(), mask, ev[EV_VAR])
+    mask = (ev[EV_MASK_X] != 0.0, ev[EV_MASK_Y] != 0.0, ev[EV_MASK_Z] != 0.0)
+    position_fuse_t(x_kf, P, (s[0], s[1], s[2]), mask, ev[EV_VAR])
+
+
+@njit(cache=True)
+def _vision_delay(pend, npend, s):
+    """Queue the capture ``s`` (x, y, z, yaw) behind ``pend.shape[0]`` capture periods of
+    latency: ``(True, the fix delivered now)``, or ``(False, s)`` while the first fixes are
+    still in flight."""
+    d = pend.shape[0]
+    if d == 0:
+        return True, s
+    if npend[0] < d:
+        row = pend[npend[0]]
+        row[0], row[1], row[2], row[3] = s
+        npend[0] += 1
+        return False, s
+    out = (pend[0, 0], pend[0, 1], pend[0, 2], pend[0, 3])
+    for j in range(d - 1):
+        for c in range(4):
+            pend[j, c] = pend[j + 1, c]
+    last = pend[d - 1]
+    last[0], last[1], last[2], last[3] = s
+    return True, out
 
 
 @njit(cache=True)
@@ -168,21 +180,19 @@ def position_step(sp, outer_dt, est, kf, pc, att, rc, cmd):
 
     ``kf = (x, P, F, B, Q)``, ``pc = (prev_vel, lpf_alpha[1], lpf_state, gains (4, 3) =
     Kp, Kv, Ki, Kd, limits, vel_int)``. Returns False when the thrust is not finite (the
-    vehicle goes idle, as the Python face does)."""
+    vehicle goes idle, as the Python face does). No allocation."""
     q, _, _, acc_ned, acc = est
     x, P, F, B, Q = kf
     prev_vel, alpha, lpf_state, g, limits, vel_int = pc
     if acc[3] != 0.0:
         position_predict(x, P, F, B, Q, acc, acc_ned)
-    pos = x[:, 0].copy()
-    vel = x[:, 1].copy()
-    vel_dot = derivative_lp1p(vel, prev_vel, alpha[0], lpf_state, outer_dt)
+    vel = x[:, 1]
+    derivative_lp1p_update(vel, prev_vel, alpha[0], lpf_state, outer_dt)
     dt = min(max(outer_dt, 0.002), 0.04)  # PX4 clamps dt to 2-40 ms
-    thr, _, _, ok = position_control_checked(sp[0:3].copy(), sp[3:6].copy(), sp[6:9].copy(),
-                                             pos, vel, vel_dot, dt, g[0], g[1], g[2], g[3],
-                                             limits, vel_int)
+    thr, _, _ = position_control_step(sp[0:3], sp[3:6], sp[6:9], x[:, 0], vel, lpf_state[:3],
+                                      dt, g[0], g[1], g[2], g[3], limits, vel_int)
     q_sp = att[2]
-    if not ok:  # Autopilot._go_idle
+    if not thrust_finite(thr):  # Autopilot._go_idle
         cmd[CMD_ACTIVE] = 0.0
         cmd[CMD_THRUST] = 0.0
         vel_int[:] = 0.0
@@ -190,8 +200,8 @@ def position_step(sp, outer_dt, est, kf, pc, att, rc, cmd):
         q_sp[:] = q
         return False
     yaw_sp = sp[9] if math.isfinite(sp[9]) else quat_to_euler(q)[2]
-    q_d, thrust = thrust_to_attitude(thr, yaw_sp)
-    q_sp[:] = q_d
+    q_d, thrust = thrust_to_attitude_t(thr[0], thr[1], thr[2], yaw_sp)
+    q_sp[0], q_sp[1], q_sp[2], q_sp[3] = q_d
     cmd[CMD_ACTIVE] = 1.0
     cmd[CMD_THRUST] = thrust
     cmd[CMD_YAWSPEED_FF] = sp[10]

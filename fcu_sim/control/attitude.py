@@ -10,11 +10,8 @@ import math
 import numpy as np
 from numba import njit
 
-from fcu_sim.physics.rotation import (
-    cross3,
-    dcm_to_quat,
-    norm3,
-)
+from fcu_sim.physics.rotation import cross3, norm3
+from fcu_sim.physics.rotation import quat_multiply_t as _qmul
 from learnfly.px4 import ParamStore
 
 
@@ -41,17 +38,6 @@ def _two_vectors(s, d):
     q = (dt + math.sqrt(ss * dd), cr[0], cr[1], cr[2])
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
-
-
-@njit(cache=True)
-def _qmul(p, q):
-    """Hamilton product on register tuples (the formula of ``learnfly.geometry``)."""
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return (pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw)
 
 
 @njit(cache=True)
@@ -82,21 +68,55 @@ def thrust_to_attitude(thr_sp: np.ndarray, yaw_sp: float) -> tuple[np.ndarray, f
 
     Returns ``(q_d, thrust)``, ``thrust = |thr_sp|`` (normalised, along -z_body).
     """
-    norm = norm3(thr_sp)
-    body_z = -thr_sp / norm if norm > 1e-6 else np.array([0.0, 0.0, 1.0])
-    y_c = np.array([-math.sin(yaw_sp), math.cos(yaw_sp), 0.0])
-    body_x = cross3(y_c, body_z)
-    if body_z[2] < 0.0:
-        body_x = -body_x
-    if abs(body_z[2]) < 1e-6:
-        body_x = np.array([0.0, 0.0, 1.0])  # vertical thrust impossible: PX4's choice
-    body_x = body_x / norm3(body_x)
-    body_y = cross3(body_z, body_x)
-    R = np.empty((3, 3))
-    R[:, 0] = body_x
-    R[:, 1] = body_y
-    R[:, 2] = body_z
-    return dcm_to_quat(R), norm
+    q_d, norm = thrust_to_attitude_t(thr_sp[0], thr_sp[1], thr_sp[2], yaw_sp)
+    return np.array(q_d), norm
+
+
+@njit(cache=True)
+def thrust_to_attitude_t(t0, t1, t2, yaw_sp):
+    """:func:`thrust_to_attitude` in scalars: ``((w, x, y, z), thrust)``, no allocation."""
+    norm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    z = (-t0 / norm, -t1 / norm, -t2 / norm) if norm > 1e-6 else (0.0, 0.0, 1.0)
+    y_c = (-math.sin(yaw_sp), math.cos(yaw_sp), 0.0)
+    x = _cross(y_c, z)
+    if z[2] < 0.0:
+        x = (-x[0], -x[1], -x[2])
+    if abs(z[2]) < 1e-6:
+        x = (0.0, 0.0, 1.0)  # vertical thrust impossible: PX4's choice
+    n_x = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+    x = (x[0] / n_x, x[1] / n_x, x[2] / n_x)
+    return _frame_to_quat(x, _cross(z, x), z), norm
+
+
+@njit(cache=True)
+def _cross(a, b):
+    """``a × b`` on register tuples (the formula of ``learnfly.geometry.cross3``)."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True)
+def _frame_to_quat(c0, c1, c2):
+    """``learnfly.geometry.dcm_to_quat`` (Shepperd, w >= 0) of the matrix with columns
+    ``c0, c1, c2``, on register tuples."""
+    r00, r10, r20 = c0
+    r01, r11, r21 = c1
+    r02, r12, r22 = c2
+    tr = r00 + r11 + r22
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        q = (0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s)
+    elif r00 > r11 and r00 > r22:
+        s = math.sqrt(1.0 + r00 - r11 - r22) * 2
+        q = ((r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s)
+    elif r11 > r22:
+        s = math.sqrt(1.0 + r11 - r00 - r22) * 2
+        q = ((r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s)
+    else:
+        s = math.sqrt(1.0 + r22 - r00 - r11) * 2
+        q = ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
+    n = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+    return q if q[0] >= 0 else (-q[0], -q[1], -q[2], -q[3])
 
 
 class AttitudeControl:

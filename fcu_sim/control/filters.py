@@ -125,13 +125,23 @@ def lp1p_apply(alpha, state, sample, out):
 @njit(cache=True)
 def derivative_lp1p(x, prev, alpha, state, dt):
     """Low-passed finite difference ``(x − prev)/dt`` (``prev = [x_prev, set]``, the first
-    call differentiates against ``x`` itself); updates ``prev`` and ``state`` in place."""
+    call differentiates against ``x`` itself); updates ``prev`` and ``state`` in place and
+    returns a copy of the output."""
+    derivative_lp1p_update(x, prev, alpha, state, dt)
+    return state[: x.shape[0]].copy()
+
+
+@njit(cache=True)
+def derivative_lp1p_update(x, prev, alpha, state, dt):
+    """:func:`derivative_lp1p` without allocation: the output is ``state[:n]``
+    (:func:`lp1p_apply`'s filter, element by element)."""
     n = x.shape[0]
     if prev[n] == 0.0:
         prev[:n] = x
         prev[n] = 1.0
-    d = (x - prev[:n]) / dt
-    prev[:n] = x
-    out = np.empty(n)
-    lp1p_apply(alpha, state, d, out)
-    return out
+    started = state[n] != 0.0
+    for i in range(n):
+        d = (x[i] - prev[i]) / dt
+        prev[i] = x[i]
+        state[i] = state[i] + alpha * (d - state[i]) if started else d
+    state[n] = 1.0

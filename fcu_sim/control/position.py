@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from fcu_sim.blas_order import dot2, dot3
 from learnfly.px4 import ParamStore
 
 G = 9.81
@@ -113,11 +114,17 @@ class PositionControl:
 @njit(cache=True)
 def position_control_checked(p_sp, v_sp_ff, a_sp_ff, pos, vel, vel_dot, dt, Kp, Kv, Ki, Kd,
                              limits, vel_int):
-    """:func:`position_control_step` and whether its thrust vector is finite."""
+    """:func:`position_control_step` as arrays ``(thr_sp, vel_sp, acc_sp)`` and whether its
+    thrust vector is finite (the Python face)."""
     thr_sp, vel_sp, acc_sp = position_control_step(p_sp, v_sp_ff, a_sp_ff, pos, vel, vel_dot, dt,
                                                    Kp, Kv, Ki, Kd, limits, vel_int)
-    ok = math.isfinite(thr_sp[0]) and math.isfinite(thr_sp[1]) and math.isfinite(thr_sp[2])
-    return thr_sp, vel_sp, acc_sp, ok
+    return np.array(thr_sp), np.array(vel_sp), np.array(acc_sp), thrust_finite(thr_sp)
+
+
+@njit(cache=True)
+def thrust_finite(thr_sp) -> bool:
+    """All three components of the thrust vector are finite."""
+    return math.isfinite(thr_sp[0]) and math.isfinite(thr_sp[1]) and math.isfinite(thr_sp[2])
 
 
 @njit(cache=True)
@@ -126,80 +133,97 @@ def position_control_step(p_sp, v_sp_ff, a_sp_ff, pos, vel, vel_dot, dt, Kp, Kv,
     """One PX4 position + velocity control step; updates ``vel_int`` in place.
 
     ``limits`` = (XY_VEL_MAX, Z_VEL_MAX_UP, Z_VEL_MAX_DN, THR_HOVER, THR_MIN, THR_MAX,
-    THR_XY_MARG, tilt_max [rad]). Returns ``(thr_sp, vel_sp, acc_sp)``.
+    THR_XY_MARG, tilt_max [rad]). Returns ``(thr_sp, vel_sp, acc_sp)`` as 3-tuples. Scalar
+    and allocation-free, operation for operation the former NumPy expressions (same bits).
     """
-    vel_max_xy, vel_max_up, vel_max_dn, thr_hover, thr_min, thr_max, thr_xy_marg, tilt = limits
+    vel_max_xy, vel_max_up, vel_max_dn = limits[0], limits[1], limits[2]
+    thr_hover, thr_min, thr_max, thr_xy_marg = limits[3], limits[4], limits[5], limits[6]
     # --- position P: v_sp = v_ff + Kp (p_sp - p); NaN components are "not set"
-    vel_sp_pos = np.where(np.isfinite(p_sp), (p_sp - pos) * Kp, 0.0)
-    vel_ff = np.where(np.isfinite(v_sp_ff), v_sp_ff, 0.0)
-    has_vel = np.isfinite(p_sp) | np.isfinite(v_sp_ff)
-    vel_sp = vel_sp_pos + vel_ff
-    vel_sp[:2] = _constrain_xy(vel_sp_pos[:2], vel_ff[:2], vel_max_xy)  # P has priority
-    vel_sp[2] = min(max(vel_sp[2], -vel_max_up), vel_max_dn)
-    vel_sp = np.where(has_vel, vel_sp, np.nan)
+    vp0, vf0, h0 = _velocity_terms(p_sp, v_sp_ff, pos, Kp, 0)
+    vp1, vf1, h1 = _velocity_terms(p_sp, v_sp_ff, pos, Kp, 1)
+    vp2, vf2, h2 = _velocity_terms(p_sp, v_sp_ff, pos, Kp, 2)
+    s0, s1 = _constrain_xy(vp0, vp1, vf0, vf1, vel_max_xy)  # P has priority
+    s2 = min(max(vp2 + vf2, -vel_max_up), vel_max_dn)
+    vel_sp = (s0 if h0 else math.nan, s1 if h1 else math.nan, s2 if h2 else math.nan)
     # --- velocity PID, D on the measured acceleration
-    vel_error = np.where(has_vel, vel_sp - vel, 0.0)
-    acc_fb = np.where(has_vel, Kv * vel_error + vel_int - Kd * vel_dot, 0.0)
-    acc_sp = acc_fb + np.where(np.isfinite(a_sp_ff), a_sp_ff, 0.0)
+    e0 = vel_sp[0] - vel[0] if h0 else 0.0
+    e1 = vel_sp[1] - vel[1] if h1 else 0.0
+    e2 = vel_sp[2] - vel[2] if h2 else 0.0
+    a0 = _acc_sp(Kv, Kd, vel_int, vel_dot, a_sp_ff, e0, h0, 0)
+    a1 = _acc_sp(Kv, Kd, vel_int, vel_dot, a_sp_ff, e1, h1, 1)
+    a2 = _acc_sp(Kv, Kd, vel_int, vel_dot, a_sp_ff, e2, h2, 2)
     # --- acceleration -> thrust vector: decoupled, tilt-limited
-    body_z = np.array([-acc_sp[0], -acc_sp[1], G])
-    body_z = _limit_tilt(body_z / math.sqrt(body_z @ body_z), tilt)
-    collective = (acc_sp[2] * (thr_hover / G) - thr_hover) / body_z[2]
-    thr_sp = body_z * min(collective, -thr_min)
+    n = math.sqrt(dot3(-a0, -a1, G, -a0, -a1, G))
+    u0, u1, u2 = _limit_tilt(-a0 / n, -a1 / n, G / n, limits[7])
+    collective = min((a2 * (thr_hover / G) - thr_hover) / u2, -thr_min)
+    t0, t1, t2 = u0 * collective, u1 * collective, u2 * collective
     # --- vertical anti-windup: stop integrating when thrust is at a limit
-    if (thr_sp[2] >= -thr_min and vel_error[2] >= 0.0) or (
-        thr_sp[2] <= -thr_max and vel_error[2] <= 0.0
-    ):
-        vel_error[2] = 0.0
+    if (t2 >= -thr_min and e2 >= 0.0) or (t2 <= -thr_max and e2 <= 0.0):
+        e2 = 0.0
     # --- vertical priority with a horizontal margin
-    thr_xy_norm = math.sqrt(thr_sp[0] ** 2 + thr_sp[1] ** 2)
+    thr_xy_norm = math.sqrt(t0**2 + t1**2)
     allocated_xy = min(thr_xy_norm, thr_xy_marg)
-    thr_sp[2] = max(thr_sp[2], -math.sqrt(max(thr_max**2 - allocated_xy**2, 0.0)))
-    thr_max_xy = math.sqrt(max(thr_max**2 - thr_sp[2] ** 2, 0.0))
+    t2 = max(t2, -math.sqrt(max(thr_max**2 - allocated_xy**2, 0.0)))
+    thr_max_xy = math.sqrt(max(thr_max**2 - t2**2, 0.0))
     if thr_xy_norm > thr_max_xy:
-        thr_sp[:2] = thr_sp[:2] / thr_xy_norm * thr_max_xy
+        t0, t1 = t0 / thr_xy_norm * thr_max_xy, t1 / thr_xy_norm * thr_max_xy
     # --- horizontal tracking anti-windup (PX4: e' = e - 2/Kp_v (a_sp - a_produced))
-    acc_produced_xy = thr_sp[:2] * (G / thr_hover)
-    if acc_sp[:2] @ acc_sp[:2] > acc_produced_xy @ acc_produced_xy:
-        vel_error[:2] -= (2.0 / Kv[0]) * (acc_sp[:2] - acc_produced_xy)
-    vel_int += vel_error * Ki * dt
-    vel_int[2] = min(max(vel_int[2], -G), G)
-    return thr_sp, vel_sp, acc_sp
+    g_hover = G / thr_hover
+    p0, p1 = t0 * g_hover, t1 * g_hover
+    if dot2(a0, a1, a0, a1) > dot2(p0, p1, p0, p1):
+        k = 2.0 / Kv[0]
+        e0, e1 = e0 - k * (a0 - p0), e1 - k * (a1 - p1)
+    vel_int[0] = vel_int[0] + e0 * Ki[0] * dt
+    vel_int[1] = vel_int[1] + e1 * Ki[1] * dt
+    vel_int[2] = min(max(vel_int[2] + e2 * Ki[2] * dt, -G), G)
+    return (t0, t1, t2), vel_sp, (a0, a1, a2)
 
 
 @njit(cache=True)
-def _constrain_xy(v0: np.ndarray, v1: np.ndarray, max_norm: float) -> np.ndarray:
-    """``v0 + v1`` limited to ``max_norm``, giving ``v0`` priority (PX4 ``constrainXY``)."""
-    total = v0 + v1
-    if math.sqrt(total @ total) <= max_norm:
-        return total
-    n0 = math.sqrt(v0 @ v0)
+def _velocity_terms(p_sp, v_sp_ff, pos, Kp, i):
+    """Axis ``i``: the position P term, the velocity feed-forward (0 if not set) and
+    whether the axis has a velocity set-point."""
+    p_set, v_set = math.isfinite(p_sp[i]), math.isfinite(v_sp_ff[i])
+    vp = (p_sp[i] - pos[i]) * Kp[i] if p_set else 0.0
+    return vp, v_sp_ff[i] if v_set else 0.0, p_set or v_set
+
+
+@njit(cache=True)
+def _acc_sp(Kv, Kd, vel_int, vel_dot, a_sp_ff, e, has_vel, i):
+    """Axis ``i``: ``Kv e + I - Kd v_dot`` (0 without a velocity set-point) plus the
+    acceleration feed-forward (0 if not set)."""
+    fb = Kv[i] * e + vel_int[i] - Kd[i] * vel_dot[i] if has_vel else 0.0
+    return fb + (a_sp_ff[i] if math.isfinite(a_sp_ff[i]) else 0.0)
+
+
+@njit(cache=True)
+def _constrain_xy(a0, a1, b0, b1, max_norm):
+    """``a + b`` (2-vectors) limited to ``max_norm``, giving ``a`` priority (PX4
+    ``constrainXY``)."""
+    t0, t1 = a0 + b0, a1 + b1
+    if math.sqrt(dot2(t0, t1, t0, t1)) <= max_norm:
+        return t0, t1
+    n0 = math.sqrt(dot2(a0, a1, a0, a1))
     if n0 >= max_norm:
-        return v0 / n0 * max_norm
-    a = v1 @ v1
+        return a0 / n0 * max_norm, a1 / n0 * max_norm
+    a = dot2(b0, b1, b0, b1)
     if a < 1e-18:
-        return v0
-    # largest s in [0, 1] with |v0 + s v1| = max_norm
-    b = 2.0 * (v0 @ v1)
-    c = v0 @ v0 - max_norm**2
+        return a0, a1
+    # largest s in [0, 1] with |a + s b| = max_norm
+    b = 2.0 * dot2(a0, a1, b0, b1)
+    c = dot2(a0, a1, a0, a1) - max_norm**2
     s = (-b + math.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a)
-    return v0 + s * v1
+    return a0 + s * b0, a1 + s * b1
 
 
 @njit(cache=True)
-def _limit_tilt(body_unit: np.ndarray, max_angle: float) -> np.ndarray:
-    """Rotate ``body_unit`` towards world down-axis (0, 0, 1) until its tilt is at most
-    ``max_angle``."""
-    dot = min(max(body_unit[2], -1.0), 1.0)
+def _limit_tilt(u0, u1, u2, max_angle):
+    """Rotate the unit vector ``u`` towards world down-axis (0, 0, 1) until its tilt is at
+    most ``max_angle``."""
+    dot = min(max(u2, -1.0), 1.0)
     if math.acos(dot) <= max_angle:
-        return body_unit
-    rejection = body_unit.copy()
-    rejection[2] = 0.0
-    n = math.sqrt(rejection @ rejection)
-    if n < 1e-9:
-        rejection = np.array([1.0, 0.0, 0.0])
-    else:
-        rejection = rejection / n
-    out = math.sin(max_angle) * rejection
-    out[2] = math.cos(max_angle)
-    return out
+        return u0, u1, u2
+    n = math.sqrt(dot3(u0, u1, 0.0, u0, u1, 0.0))
+    r0, r1 = (1.0, 0.0) if n < 1e-9 else (u0 / n, u1 / n)
+    s = math.sin(max_angle)
+    return s * r0, s * r1, math.cos(max_angle)

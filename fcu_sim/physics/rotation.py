@@ -39,6 +39,17 @@ def integrate_quat(q: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
 
 
 @njit(cache=True)
+def quat_multiply_t(p, q):
+    """:func:`quat_multiply` on register tuples (no allocation)."""
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return (pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw)
+
+
+@njit(cache=True)
 def dot3(a: np.ndarray, b: np.ndarray) -> float:
     """``a · b`` of 3-vectors (in registers: no BLAS call from nopython code)."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
