@@ -28,14 +28,14 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from fcu_sim.control.allocation import allocate_with_priorities, thrust_curve_inverse
-from fcu_sim.control.attitude import attitude_rate_setpoint, thrust_to_attitude_t
+from fcu_sim.control.allocation import allocate_into, thrust_curve_inverse_into
+from fcu_sim.control.attitude import attitude_rate_setpoint_into, thrust_to_attitude_t
 from fcu_sim.control.filters import derivative_lp1p_update, lp2p_apply
 from fcu_sim.control.position import position_control_step, thrust_finite
 from fcu_sim.control.rate import rate_update
 from fcu_sim.estimator import attitude_predict, position_fuse_t, position_predict, yaw_pull
 from fcu_sim.physics.quadrotor import rk4_inplace
-from fcu_sim.physics.rotation import quat_to_dcm, quat_to_euler
+from fcu_sim.physics.rotation import quat_to_dcm_t, quat_to_euler
 from fcu_sim.physics.sensors import imu_sample
 
 (CMD_ACTIVE, CMD_LANDED, CMD_BODY_RATE, CMD_YAWSPEED_FF, CMD_THRUST, CMD_THR_MDL_FAC,
@@ -48,30 +48,36 @@ def inner_step(gyro, accel, dt, est, rc, att, alloc, cmd, out):
     """One rate-loop tick (PX4 ``mc_att_control`` + ``mc_rate_control`` +
     ``control_allocator``): attitude estimate, filtered rates, attitude P (or offboard body
     rates), rate PID, allocation -> ``out[0]`` motor commands (0..1)."""
+    inner_step_into(gyro, accel, dt, est, rc, att, alloc, cmd, out, np.empty((2, 4)))
+
+
+@njit(cache=True)
+def inner_step_into(gyro, accel, dt, est, rc, att, alloc, cmd, out, scratch):
+    """:func:`inner_step` with ``scratch`` (2, 4) as work space (no allocation)."""
     q, gyro_bias, rates, acc_ned, acc = est
     gyro_coef, gyro_state, dgyro_coef, dgyro_state, prev_rate, gains, integral = rc
     gain, rate_limit, q_sp, body_rate_sp = att
     mix, sat_pos, sat_neg = alloc
-    motors, rate_sp_out = out
+    motors, rate_sp = out
     attitude_predict(q, gyro_bias, rates, acc_ned, acc, gyro, accel, dt, cmd[CMD_K_TILT],
                      cmd[CMD_K_BIAS])
-    rate = gyro - gyro_bias
-    lp2p_apply(gyro_coef, gyro_state, gyro - gyro_bias, rate)
+    rate, torque = scratch[0, :3], scratch[1, :3]
+    for i in range(3):
+        rate[i] = gyro[i] - gyro_bias[i]
+    lp2p_apply(gyro_coef, gyro_state, rate, rate)  # element by element: in place is safe
     if cmd[CMD_ACTIVE] == 0.0:
         motors[:] = 0.0
         integral[:] = 0.0
         return
     if cmd[CMD_BODY_RATE] != 0.0:
-        rate_sp = body_rate_sp.copy()
+        rate_sp[:] = body_rate_sp
     else:
-        rate_sp = attitude_rate_setpoint(q, q_sp, cmd[CMD_YAWSPEED_FF], gain, cmd[CMD_YAW_W],
-                                         rate_limit)
-    rate_sp_out[:] = rate_sp
-    torque = rate_sp.copy()
+        attitude_rate_setpoint_into(q, q_sp, cmd[CMD_YAWSPEED_FF], gain, cmd[CMD_YAW_W],
+                                    rate_limit, rate_sp)
     rate_update(rate, rate_sp, dt, cmd[CMD_LANDED] != 0.0, dgyro_coef, dgyro_state, prev_rate,
                 gains, integral, sat_pos, sat_neg, torque)
-    u = allocate_with_priorities(mix, torque, cmd[CMD_THRUST], sat_pos, sat_neg)
-    motors[:] = thrust_curve_inverse(u, cmd[CMD_THR_MDL_FAC])
+    allocate_into(mix, torque, cmd[CMD_THRUST], sat_pos, sat_neg, motors)
+    thrust_curve_inverse_into(motors, cmd[CMD_THR_MDL_FAC], motors)
 
 
 @njit(cache=True)
@@ -83,37 +89,36 @@ def advance(tick, end, inner_period, dt, body, v_prev, gravity, omega_max, imu, 
 
     ``body = (x, omega_ref, kernel_params, f_ext, tau_ext, wind)`` is updated in place.
     Returns ``(tick reached, on_ground)`` with ``on_ground`` -1 if no step was taken; the
-    stretch stops early (tick < end) when the IMU noise blocks need refilling.
+    stretch stops early (tick < end) when the IMU noise blocks need refilling. One
+    allocation per call (the work space), none per tick.
     """
     x, omega_ref, prm, f_ext, tau_ext, wind = body
     noise, index, gains, gyro_bias, accel_bias = imu
     motors = out[0]
     on_ground = -1
     dt_imu = inner_period * dt
-    a = v_prev.copy()
-    f = v_prev.copy()
-    w = v_prev.copy()
-    gyro = v_prev.copy()
-    accel = v_prev.copy()
-    work = np.empty((5, x.shape[0]))
+    work = np.empty((11, max(x.shape[0], 4)))
+    rk4_work, inner_work = work[:5], work[5:7]
+    f, w, gyro, accel = work[7, :3], work[8, :3], work[9, :3], work[10, :3]
     while tick < end:
         if tick % inner_period == 0:
             if index[0] >= noise.shape[1]:
                 break
             # specific force as an IMU integrates it: Δv/Δt − g, in FRD
+            a0 = (x[3] - v_prev[0]) / dt_imu
+            a1 = (x[4] - v_prev[1]) / dt_imu
+            a2 = (x[5] - v_prev[2]) / dt_imu - gravity
             for i in range(3):
-                a[i] = (x[3 + i] - v_prev[i]) / dt_imu
                 v_prev[i] = x[3 + i]
                 w[i] = x[10 + i]
-            a[2] -= gravity
-            R = quat_to_dcm(x[6:10])
+            R = quat_to_dcm_t(x[6:10])
             for i in range(3):
-                f[i] = R[0, i] * a[0] + R[1, i] * a[1] + R[2, i] * a[2]
+                f[i] = R[0][i] * a0 + R[1][i] * a1 + R[2][i] * a2
             imu_sample(noise, index, gains, gyro_bias, accel_bias, w, f, gyro, accel)
-            inner_step(gyro, accel, dt_imu, est, rc, att, alloc, cmd, out)
+            inner_step_into(gyro, accel, dt_imu, est, rc, att, alloc, cmd, out, inner_work)
             for i in range(4):
                 omega_ref[i] = motors[i] * omega_max
-        og = rk4_inplace(x, omega_ref, prm, f_ext, tau_ext, wind, dt, work)
+        og = rk4_inplace(x, omega_ref, prm, f_ext, tau_ext, wind, dt, rk4_work)
         on_ground = 1 if og else 0
         tick += 1
     return tick, on_ground

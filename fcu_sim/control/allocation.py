@@ -57,25 +57,45 @@ class QuadXAllocator:
 @njit(cache=True)
 def thrust_curve_inverse(thrusts, f):
     """Motor commands ``u`` with ``f u² + (1 − f) u = T`` (linear for ``f`` ~ 0)."""
+    out = np.empty_like(thrusts)
+    thrust_curve_inverse_into(thrusts, f, out)
+    return out
+
+
+@njit(cache=True)
+def thrust_curve_inverse_into(thrusts, f, out):
+    """:func:`thrust_curve_inverse` into ``out`` (may be ``thrusts``)."""
     if f < 1e-6:
-        return thrusts.copy()
+        for i in range(thrusts.shape[0]):
+            out[i] = thrusts[i]
+        return
     b = 1.0 - f
-    return (-b + np.sqrt(b * b + 4.0 * f * thrusts)) / (2.0 * f)
+    for i in range(thrusts.shape[0]):
+        out[i] = (-b + np.sqrt(b * b + 4.0 * f * thrusts[i])) / (2.0 * f)
 
 
 @njit(cache=True)
 def allocate_with_priorities(mix, torque, thrust, sat_pos, sat_neg):
     """Mix, then desaturate: yaw first, then the collective, then roll/pitch scaled."""
-    rp = mix[:, 0] * torque[0] + mix[:, 1] * torque[1]
-    yaw = mix[:, 2] * torque[2]
-    coll = mix[:, 3] * thrust
+    u = np.empty(4)
+    allocate_into(mix, torque, thrust, sat_pos, sat_neg, u)
+    return u
+
+
+@njit(cache=True)
+def allocate_into(mix, torque, thrust, sat_pos, sat_neg, u):
+    """:func:`allocate_with_priorities` into ``u`` (4), element by element (no allocation)."""
+    base = (_mix_base(mix, torque, thrust, 0), _mix_base(mix, torque, thrust, 1),
+            _mix_base(mix, torque, thrust, 2), _mix_base(mix, torque, thrust, 3))
+    yaw = (mix[0, 2] * torque[2], mix[1, 2] * torque[2], mix[2, 2] * torque[2],
+           mix[3, 2] * torque[2])
     sat_pos[:] = False
     sat_neg[:] = False
-    u = coll + rp + yaw
-    if u.max() > 1.0 or u.min() < 0.0:
+    for i in range(4):
+        u[i] = base[i] + yaw[i]
+    if _amax(u) > 1.0 or _amin(u) < 0.0:
         # 1) give up yaw as far as needed
         k = 1.0
-        base = coll + rp
         for i in range(4):
             if yaw[i] > 0 and base[i] + yaw[i] > 1.0:
                 k = min(k, max(0.0, (1.0 - base[i]) / yaw[i]))
@@ -84,24 +104,65 @@ def allocate_with_priorities(mix, torque, thrust, sat_pos, sat_neg):
         if k < 1.0:
             sat_pos[2] = torque[2] > 0
             sat_neg[2] = torque[2] <= 0
-        u = base + k * yaw
+        for i in range(4):
+            u[i] = base[i] + k * yaw[i]
         # 2) shift the collective
-        if u.max() > 1.0 and u.min() - (u.max() - 1.0) >= 0.0:
-            u = u - (u.max() - 1.0)
-        elif u.min() < 0.0 and u.max() - u.min() <= 1.0:
-            u = u - u.min()
+        hi, lo = _amax(u), _amin(u)
+        if hi > 1.0 and lo - (hi - 1.0) >= 0.0:
+            _shift(u, hi - 1.0)
+        elif lo < 0.0 and hi - lo <= 1.0:
+            _shift(u, lo)
         # 3) scale roll and pitch about the collective
-        if u.max() > 1.0 + 1e-9 or u.min() < -1e-9:
+        if _amax(u) > 1.0 + 1e-9 or _amin(u) < -1e-9:
             center = min(max(thrust, 0.0), 1.0)
-            dev = u - center
             scale = 1.0
             for i in range(4):
-                if dev[i] > 0:
-                    scale = min(scale, (1.0 - center) / dev[i])
-                elif dev[i] < 0:
-                    scale = min(scale, center / -dev[i])
-            u = center + dev * max(scale, 0.0)
+                dev = u[i] - center
+                if dev > 0:
+                    scale = min(scale, (1.0 - center) / dev)
+                elif dev < 0:
+                    scale = min(scale, center / -dev)
+            s = max(scale, 0.0)
+            for i in range(4):
+                u[i] = center + (u[i] - center) * s
             for a in range(2):
                 sat_pos[a] = torque[a] > 0
                 sat_neg[a] = torque[a] < 0
-    return np.minimum(np.maximum(u, 0.0), 1.0)
+    for i in range(4):
+        u[i] = min(max(u[i], 0.0), 1.0)  # np.minimum(np.maximum(u, 0), 1), NaN kept
+
+
+@njit(cache=True)
+def _mix_base(mix, torque, thrust, i):
+    """Motor ``i``: collective + roll/pitch."""
+    return mix[i, 3] * thrust + (mix[i, 0] * torque[0] + mix[i, 1] * torque[1])
+
+
+@njit(cache=True)
+def _shift(u, d):
+    for i in range(u.shape[0]):
+        u[i] = u[i] - d
+
+
+@njit(cache=True)
+def _amax(u):
+    """``u.max()`` as numba computes it (the first NaN wins)."""
+    m = u[0]
+    for i in range(1, u.shape[0]):
+        if math.isnan(m):
+            return m
+        if math.isnan(u[i]) or u[i] > m:
+            m = u[i]
+    return m
+
+
+@njit(cache=True)
+def _amin(u):
+    """``u.min()`` as numba computes it (the first NaN wins)."""
+    m = u[0]
+    for i in range(1, u.shape[0]):
+        if math.isnan(m):
+            return m
+        if math.isnan(u[i]) or u[i] < m:
+            m = u[i]
+    return m

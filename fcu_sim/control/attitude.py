@@ -153,6 +153,14 @@ class AttitudeControl:
 def attitude_rate_setpoint(q, q_d, yawspeed_ff, gain, yaw_w, rate_limit):
     """PX4 ``AttitudeControl::update``: reduced attitude first, yaw mixed in with weight
     ``yaw_w``; ``e = 2 imag(canonical(q⁻¹ q_d'))``, ``ω_sp = K ⊙ e`` (+ yaw-rate feed-forward)."""
+    out = np.empty(3)
+    attitude_rate_setpoint_into(q, q_d, yawspeed_ff, gain, yaw_w, rate_limit, out)
+    return out
+
+
+@njit(cache=True)
+def attitude_rate_setpoint_into(q, q_d, yawspeed_ff, gain, yaw_w, rate_limit, out):
+    """:func:`attitude_rate_setpoint` into ``out`` (no allocation)."""
     qt = (q[0], q[1], q[2], q[3])
     qdt = (q_d[0], q_d[1], q_d[2], q_d[3])
     qd_red = _two_vectors(_e_z(qt), _e_z(qdt))
@@ -166,7 +174,6 @@ def attitude_rate_setpoint(q, q_d, yawspeed_ff, gain, yaw_w, rate_limit):
     qd = _qmul(qd_red, (math.cos(yaw_w * math.acos(w)), 0.0, 0.0,
                         math.sin(yaw_w * math.asin(z))))
     qe = _canonical(_qmul(_conj(qt), qd))
-    out = np.empty(3)
     for i in range(3):
         out[i] = 2.0 * qe[1 + i] * gain[i]
     if math.isfinite(yawspeed_ff):
@@ -180,4 +187,3 @@ def attitude_rate_setpoint(q, q_d, yawspeed_ff, gain, yaw_w, rate_limit):
             out[i] = -rate_limit[i]
         if out[i] > rate_limit[i]:
             out[i] = rate_limit[i]
-    return out

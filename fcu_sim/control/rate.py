@@ -76,29 +76,31 @@ class RateControl:
 @njit(cache=True)
 def rate_update(rate, rate_sp, dt, landed, df_coef, df_state, prev_rate, gains, integral,
                 sat_pos, sat_neg, torque):
-    """D-term input (filtered rate derivative), then :func:`rate_pid` into ``torque``."""
+    """D-term input (filtered rate derivative), then :func:`rate_pid` into ``torque`` (which
+    holds the derivative on the way: no allocation)."""
     if prev_rate[3] == 0.0:
         prev_rate[:3] = rate
         prev_rate[3] = 1.0
-    d = np.empty(3)
     for i in range(3):
-        d[i] = (rate[i] - prev_rate[i]) / dt
+        torque[i] = (rate[i] - prev_rate[i]) / dt
         prev_rate[i] = rate[i]
-    angular_accel = np.empty(3)
-    lp2p_apply(df_coef, df_state, d, angular_accel)
-    torque[:] = rate_pid(rate, rate_sp, angular_accel, dt, landed, gains[0], gains[1], gains[2],
-                         gains[3], gains[4], integral, sat_pos, sat_neg)
+    lp2p_apply(df_coef, df_state, torque, torque)  # element by element: in place is safe
+    rate_pid(rate, rate_sp, torque, dt, landed, gains[0], gains[1], gains[2], gains[3],
+             gains[4], integral, sat_pos, sat_neg, torque)
 
 
 @njit(cache=True)
 def rate_pid(rate, rate_sp, angular_accel, dt, landed, gain_p, gain_i, gain_d, gain_ff, int_lim,
-             integral, sat_pos, sat_neg):
-    """τ = P e + I − D ω̇ + FF ω_sp; updates ``integral`` in place (PX4 rules)."""
-    rate_error = rate_sp - rate
-    torque = gain_p * rate_error + integral - gain_d * angular_accel + gain_ff * rate_sp
+             integral, sat_pos, sat_neg, torque):
+    """τ = P e + I − D ω̇ + FF ω_sp into ``torque`` (may be ``angular_accel``); updates
+    ``integral`` in place (PX4 rules)."""
+    for i in range(3):
+        e = rate_sp[i] - rate[i]
+        torque[i] = (gain_p[i] * e + integral[i] - gain_d[i] * angular_accel[i]
+                     + gain_ff[i] * rate_sp[i])
     if not landed:
         for i in range(3):
-            e = rate_error[i]
+            e = rate_sp[i] - rate[i]
             if sat_pos[i]:
                 e = min(e, 0.0)  # do not wind further into a positive saturation
             if sat_neg[i]:
@@ -106,4 +108,3 @@ def rate_pid(rate, rate_sp, angular_accel, dt, landed, gain_p, gain_i, gain_d, g
             i_factor = max(0.0, 1.0 - (e / I_FACTOR_RATE) ** 2)  # less I for large errors
             candidate = integral[i] + i_factor * gain_i[i] * e * dt
             integral[i] = min(max(candidate, -int_lim[i]), int_lim[i])
-    return torque

@@ -39,6 +39,15 @@ def integrate_quat(q: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
 
 
 @njit(cache=True)
+def quat_to_dcm_t(q):
+    """:func:`quat_to_dcm` as three row tuples (no allocation)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+
+@njit(cache=True)
 def quat_multiply_t(p, q):
     """:func:`quat_multiply` on register tuples (no allocation)."""
     pw, px, py, pz = p
