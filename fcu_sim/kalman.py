@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from fcu_sim.blas_order import dot3
+from fcu_sim.blas_order import gemm_dot3, gemv_dot3
 
 
 def transition(dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -47,23 +47,23 @@ def predict_axis(x, P, F, B, Q, i, a):
     products are summed as the BLAS sums ``F @ x`` and ``F @ P @ F.T``
     (:mod:`fcu_sim.blas_order`)."""
     xi, Pi = x[i], P[i]
-    y0 = dot3(F[0, 0], F[0, 1], F[0, 2], xi[0], xi[1], xi[2]) + B[0] * a
-    y1 = dot3(F[1, 0], F[1, 1], F[1, 2], xi[0], xi[1], xi[2]) + B[1] * a
-    y2 = dot3(F[2, 0], F[2, 1], F[2, 2], xi[0], xi[1], xi[2]) + B[2] * a
+    y0 = gemv_dot3(F[0, 0], F[0, 1], F[0, 2], xi[0], xi[1], xi[2]) + B[0] * a
+    y1 = gemv_dot3(F[1, 0], F[1, 1], F[1, 2], xi[0], xi[1], xi[2]) + B[1] * a
+    y2 = gemv_dot3(F[2, 0], F[2, 1], F[2, 2], xi[0], xi[1], xi[2]) + B[2] * a
     xi[0], xi[1], xi[2] = y0, y1, y2
     T = (_row_times(F, 0, Pi), _row_times(F, 1, Pi), _row_times(F, 2, Pi))  # F P
     for j in range(3):
         t = T[j]
         for k in range(3):
-            Pi[j, k] = dot3(t[0], t[1], t[2], F[k, 0], F[k, 1], F[k, 2]) + Q[j, k]
+            Pi[j, k] = gemm_dot3(t[0], t[1], t[2], F[k, 0], F[k, 1], F[k, 2]) + Q[j, k]
 
 
 @njit(cache=True)
 def _row_times(F, j, M):
     """Row ``j`` of ``F @ M`` (3x3) as a tuple."""
-    return (dot3(F[j, 0], F[j, 1], F[j, 2], M[0, 0], M[1, 0], M[2, 0]),
-            dot3(F[j, 0], F[j, 1], F[j, 2], M[0, 1], M[1, 1], M[2, 1]),
-            dot3(F[j, 0], F[j, 1], F[j, 2], M[0, 2], M[1, 2], M[2, 2]))
+    return (gemm_dot3(F[j, 0], F[j, 1], F[j, 2], M[0, 0], M[1, 0], M[2, 0]),
+            gemm_dot3(F[j, 0], F[j, 1], F[j, 2], M[0, 1], M[1, 1], M[2, 1]),
+            gemm_dot3(F[j, 0], F[j, 1], F[j, 2], M[0, 2], M[1, 2], M[2, 2]))
 
 
 @njit(cache=True)

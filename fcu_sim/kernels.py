@@ -70,7 +70,8 @@ def inner_step_into(gyro, accel, dt, est, rc, att, alloc, cmd, out, scratch):
         integral[:] = 0.0
         return
     if cmd[CMD_BODY_RATE] != 0.0:
-        rate_sp[:] = body_rate_sp
+        for i in range(3):
+            rate_sp[i] = body_rate_sp[i]
     else:
         attitude_rate_setpoint_into(q, q_sp, cmd[CMD_YAWSPEED_FF], gain, cmd[CMD_YAW_W],
                                     rate_limit, rate_sp)

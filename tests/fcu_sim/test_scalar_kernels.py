@@ -8,7 +8,7 @@ import pytest
 from numba import njit
 
 from fcu_sim import kalman
-from fcu_sim.blas_order import dot2, dot3
+from fcu_sim.blas_order import dot2, dot3, gemm_dot3, gemv_dot3
 from fcu_sim.control.attitude import thrust_to_attitude
 from fcu_sim.control.filters import derivative_lp1p_update, lp1p_apply
 from fcu_sim.control.position import G, position_control_step
@@ -137,24 +137,92 @@ def ref_derivative_lp1p(x, prev, alpha, state, dt):
     return out
 
 
+@njit
+def ref_allocate(mix, torque, thrust, sat_pos, sat_neg):
+    rp = mix[:, 0] * torque[0] + mix[:, 1] * torque[1]
+    yaw = mix[:, 2] * torque[2]
+    coll = mix[:, 3] * thrust
+    sat_pos[:] = False
+    sat_neg[:] = False
+    u = coll + rp + yaw
+    if u.max() > 1.0 or u.min() < 0.0:
+        k = 1.0
+        base = coll + rp
+        for i in range(4):
+            if yaw[i] > 0 and base[i] + yaw[i] > 1.0:
+                k = min(k, max(0.0, (1.0 - base[i]) / yaw[i]))
+            elif yaw[i] < 0 and base[i] + yaw[i] < 0.0:
+                k = min(k, max(0.0, -base[i] / yaw[i]))
+        if k < 1.0:
+            sat_pos[2] = torque[2] > 0
+            sat_neg[2] = torque[2] <= 0
+        u = base + k * yaw
+        if u.max() > 1.0 and u.min() - (u.max() - 1.0) >= 0.0:
+            u = u - (u.max() - 1.0)
+        elif u.min() < 0.0 and u.max() - u.min() <= 1.0:
+            u = u - u.min()
+        if u.max() > 1.0 + 1e-9 or u.min() < -1e-9:
+            center = min(max(thrust, 0.0), 1.0)
+            dev = u - center
+            scale = 1.0
+            for i in range(4):
+                if dev[i] > 0:
+                    scale = min(scale, (1.0 - center) / dev[i])
+                elif dev[i] < 0:
+                    scale = min(scale, center / -dev[i])
+            u = center + dev * max(scale, 0.0)
+            for a in range(2):
+                sat_pos[a] = torque[a] > 0
+                sat_neg[a] = torque[a] < 0
+    return np.minimum(np.maximum(u, 0.0), 1.0)
+
+
+@njit
+def ref_curve(thrusts, f):
+    b = 1.0 - f
+    return (-b + np.sqrt(b * b + 4.0 * f * thrusts)) / (2.0 * f)
+
+
+@njit
+def ref_rate_pid(rate, rate_sp, angular_accel, dt, landed, gain_p, gain_i, gain_d, gain_ff,
+                 int_lim, integral, sat_pos, sat_neg):
+    rate_error = rate_sp - rate
+    torque = gain_p * rate_error + integral - gain_d * angular_accel + gain_ff * rate_sp
+    if not landed:
+        for i in range(3):
+            e = rate_error[i]
+            if sat_pos[i]:
+                e = min(e, 0.0)
+            if sat_neg[i]:
+                e = max(e, 0.0)
+            i_factor = max(0.0, 1.0 - (e / math.radians(400.0)) ** 2)
+            candidate = integral[i] + i_factor * gain_i[i] * e * dt
+            integral[i] = min(max(candidate, -int_lim[i]), int_lim[i])
+    return torque
+
+
 # ---- the BLAS order ------------------------------------------------------------------------
 @njit
-def _blas_dots(A, B, out):
+def _blas_differences(A, B, M, out):
     for t in range(A.shape[0]):
-        out[t, 0] = A[t] @ B[t] - dot3(A[t, 0], A[t, 1], A[t, 2], B[t, 0], B[t, 1], B[t, 2])
-        out[t, 1] = A[t, :2] @ B[t, :2] - dot2(A[t, 0], A[t, 1], B[t, 0], B[t, 1])
+        a, b, m = A[t], B[t], M[t]
+        out[t, 0] = a @ b - dot3(a[0], a[1], a[2], b[0], b[1], b[2])
+        out[t, 1] = a[:2] @ b[:2] - dot2(a[0], a[1], b[0], b[1])
+        out[t, 2] = (m @ a)[1] - gemv_dot3(m[1, 0], m[1, 1], m[1, 2], a[0], a[1], a[2])
+        out[t, 3] = (m @ m)[1, 2] - gemm_dot3(m[1, 0], m[1, 1], m[1, 2], m[0, 2], m[1, 2],
+                                              m[2, 2])
 
 
 def _require_blas_order() -> None:
-    """Skip where the BLAS sums its short dot products differently from
+    """Skip where the BLAS sums its short products differently from
     :mod:`fcu_sim.blas_order` (another OpenBLAS kernel): the former forms are not the
     reference there."""
     rng = np.random.default_rng(0)
     A, B = rng.standard_normal((2, 2000, 3))
-    d = np.empty((2000, 2))
-    _blas_dots(A, B, d)
+    d = np.empty((2000, 4))
+    _blas_differences(A, B, rng.standard_normal((2000, 3, 3)), d)
     if np.any(d != 0.0):
-        pytest.skip("this BLAS sums 2/3-element dot products in another order")
+        pytest.skip("this BLAS sums short products in another order than fcu_sim.blas_order")
 
 
 def _nan_some(rng, a, p=0.3):
@@ -239,3 +307,37 @@ def test_derivative_filter_equals_the_former_form():
         derivative_lp1p_update(v, prev, 0.24, state, 0.01)
         out = ref_derivative_lp1p(v, prev_ref, 0.24, state_ref, 0.01)
         assert _same(state[:3], out) and _same(prev, prev_ref) and _same(state, state_ref)
+
+
+def test_allocation_and_motor_curve_equal_the_numpy_form():
+    from fcu_sim.control.allocation import allocate_with_priorities, thrust_curve_inverse
+
+    rng = np.random.default_rng(5)
+    mix = rng.standard_normal((4, 4))  # random signs and sizes reach every branch
+    for _ in range(N // 4):
+        torque, thrust = rng.standard_normal(3) * 0.6, rng.uniform(-0.2, 1.2)
+        flags = np.zeros((4, 3), dtype=np.bool_)
+        u = allocate_with_priorities(mix, torque, thrust, flags[0], flags[1])
+        u_ref = ref_allocate(mix, torque, thrust, flags[2], flags[3])
+        assert _same(u, u_ref) and np.array_equal(flags[:2], flags[2:])
+        f = rng.uniform(0.0, 1.0)
+        assert _same(thrust_curve_inverse(u, f), ref_curve(u, f))
+
+
+def test_rate_pid_equals_the_numpy_form():
+    from fcu_sim.control.rate import rate_pid
+
+    rng = np.random.default_rng(6)
+    for k in range(N // 10):
+        rate, rate_sp, aa = rng.standard_normal((3, 3)) * 3
+        gp, gi, gd, gff = rng.uniform(0, 0.3, (4, 3))
+        lim = rng.uniform(0.1, 0.5, 3)
+        integral = rng.uniform(-0.3, 0.3, 3)
+        integral_ref = integral.copy()
+        sat = rng.random((2, 3)) < 0.3
+        torque = aa.copy()  # in place, as rate_update calls it
+        rate_pid(rate, rate_sp, torque, 0.004, k % 5 == 0, gp, gi, gd, gff, lim, integral,
+                 sat[0], sat[1], torque)
+        want = ref_rate_pid(rate, rate_sp, aa, 0.004, k % 5 == 0, gp, gi, gd, gff, lim,
+                            integral_ref, sat[0], sat[1])
+        assert _same(torque, want) and _same(integral, integral_ref)
