@@ -39,6 +39,26 @@ def integrate_quat(q: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
 
 
 @njit(cache=True)
+def quat_to_dcm_t(q):
+    """:func:`quat_to_dcm` as three row tuples (no allocation)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+
+@njit(cache=True)
+def quat_multiply_t(p, q):
+    """:func:`quat_multiply` on register tuples (no allocation)."""
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return (pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw)
+
+
+@njit(cache=True)
 def dot3(a: np.ndarray, b: np.ndarray) -> float:
     """``a · b`` of 3-vectors (in registers: no BLAS call from nopython code)."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
