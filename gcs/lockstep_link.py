@@ -32,6 +32,10 @@ WAIT_WALL = 2 * ls.SILENT_WALL + 5.0  # s of wall without progress: a participan
 # s of sim time: the longest grant, so that the log (flushed every 0.2 s of sim time) and
 # the GCS never run more than this behind the arena (a killed GCS loses at most this)
 MAX_STEP = 0.1
+# each stream GcsNode counts -> (the mark that counts it: 0 fcu-sim's, 1 the FCC's, 2 the
+# cameras', its name in that mark's n)
+COUNTED = {"truth": (0, "truth"), "telemetry": (0, "telemetry"), "status": (1, "status"),
+           "setpoint": (1, "setpoints"), "mocap": (2, "poses")}
 log = logging.getLogger("gcs")
 
 
@@ -57,6 +61,10 @@ class ArenaClock:
         self.max_step = MAX_STEP  # s of sim time: the longest grant
         self._marks: dict[str, float] = {}
         self._counts: dict[str, dict[str, int]] = {}
+        self._keyed: dict[str, tuple[str, str, str]] = {}  # vehicle -> its three mark keys
+        self._role: dict[str, int] = {}  # mark key -> 0 fcu-sim, 1 FCC, 2 cameras
+        self._pending: float | None = None  # the horizon _reach waits for (None: none)
+        self._news = 0  # wake-ups so far: a waiter that let go of the lock sees one it missed
         self._cond = threading.Condition()
         self._driving = False
         self._session = session
@@ -71,13 +79,16 @@ class ArenaClock:
         self.nodes[node.vehicle] = node
         self.sent.setdefault(node.vehicle, 0)
         node.heartbeat = False  # the grants are the GCS's sign of life
-        node.on_receive = self._notify
-        for key in self._keys(node):
+        node.on_receive = lambda kind: self._counted(node, kind)
+        keys = ls.fcu_key(node.vehicle), ls.fcc_key(node.vehicle), ls.mocap_key(node.body)
+        self._keyed[node.vehicle] = keys
+        self._role.update({key: i for i, key in enumerate(keys)})
+        for key in keys:
             self._subs.append(self._session.declare_subscriber(key, self._on_mark(key)))
 
-    @staticmethod
-    def _keys(node: GcsNode) -> tuple[str, str, str]:
-        return ls.fcu_key(node.vehicle), ls.fcc_key(node.vehicle), ls.mocap_key(node.body)
+    def _keys(self, node: GcsNode) -> tuple[str, str, str]:
+        """fcu-sim's, the FCC's and the cameras' mark keys of ``node``'s vehicle."""
+        return self._keyed[node.vehicle]
 
     # ---- marks and grants ---------------------------------------------------------------
     def _on_mark(self, key: str):
@@ -87,12 +98,24 @@ class ArenaClock:
                 with self._cond:
                     if m["t"] >= self._marks.get(key, -math.inf):
                         self._marks[key], self._counts[key] = m["t"], m["n"]
-                    self._cond.notify_all()
+                        if self._pending is None or \
+                                m["t"] >= self._needs(self._pending)[self._role[key]]:
+                            self._wake()
         return on
 
-    def _notify(self) -> None:
+    def _counted(self, node: GcsNode, kind: str) -> None:
+        """``node`` counted a sample of ``kind``: wake the waiter if that stream has just
+        caught up with its mark's count (only then can the horizon be reached)."""
+        role, name = COUNTED[kind]
         with self._cond:
-            self._cond.notify_all()
+            if self._pending is None or node.received[kind] == \
+                    self._counts.get(self._keys(node)[role], {}).get(name, 0):
+                self._wake()
+
+    def _wake(self) -> None:
+        """Wake every waiter (lock held)."""
+        self._news += 1
+        self._cond.notify_all()
 
     def _put(self, g: ls.Grant) -> None:
         self._grant = g
@@ -104,37 +127,34 @@ class ArenaClock:
             if g is not None:
                 self._pub.put(g.encode())
 
+    def _needs(self, horizon: float) -> tuple[float, float, float]:
+        """The least mark of fcu-sim, the FCC and the cameras that reaches ``horizon``."""
+        last_tick = ls.io_time(math.ceil(horizon / ls.IO_PERIOD - 1e-9) - 1)
+        return horizon - self.dt / 2, last_tick - 1e-9, last_tick - 1e-9
+
     def _behind(self, horizon: float) -> list[str]:
         """The marks (or counted messages) the arena still owes for ``horizon``."""
-        last_tick = ls.io_time(math.ceil(horizon / ls.IO_PERIOD - 1e-9) - 1)
+        needs = self._needs(horizon)
         late = []
         for node in self.nodes.values():
-            fcu, fcc, cam = self._keys(node)
-            for key, need in ((fcu, horizon - self.dt / 2), (fcc, last_tick - 1e-9),
-                              (cam, last_tick - 1e-9)):
-                if self._marks.get(key, -math.inf) < need:
-                    late.append(key)
-            got, n_fcc, n_cam = node.received, self._counts.get(fcc, {}), \
-                self._counts.get(cam, {})
-            n_fcu = self._counts.get(fcu, {})
-            if got["truth"] < n_fcu.get("truth", 0) or \
-                    got["telemetry"] < n_fcu.get("telemetry", 0):
-                late.append(fcu)  # logged before the horizon moves: a kill loses little
-            if got["status"] < n_fcc.get("status", 0) or \
-                    got["setpoint"] < n_fcc.get("setpoints", 0):
-                late.append(fcc)
-            if got["mocap"] < n_cam.get("poses", 0):
-                late.append(cam)
+            keys = self._keys(node)
+            late += [key for key, need in zip(keys, needs, strict=True)
+                     if self._marks.get(key, -math.inf) < need]
+            # the counted messages are logged before the horizon moves: a kill loses little
+            late += [keys[role] for kind, (role, name) in COUNTED.items()
+                     if node.received[kind] < self._counts.get(keys[role], {}).get(name, 0)]
         return late
 
     def _checked_wait(self) -> None:
         """Wait on the condition for news (lock held), with the launcher's watch."""
+        news = self._news
         self._cond.release()
         try:
             self.check()
         finally:
             self._cond.acquire()
-        self._cond.wait(0.1)
+        if self._news == news:  # else the news came while the lock was free
+            self._cond.wait(0.1)
 
     def check(self) -> None:
         try:
@@ -169,7 +189,7 @@ class ArenaClock:
             self._put(ls.Grant(self.t, self.seq, release=True, n=dict(self.sent)))
             for node in self.nodes.values():
                 node.heartbeat = True
-            self._cond.notify_all()
+            self._wake()
 
     def command(self, node: GcsNode, cmd) -> None:
         with self._cond:
@@ -186,7 +206,7 @@ class ArenaClock:
         """A runner is done: the others no longer wait for it."""
         with self._cond:
             self.wants.pop(who, None)
-            self._cond.notify_all()
+            self._wake()
 
     def advance_all(self, target: float) -> None:
         """Every runner at ``target`` (before the runners start: the arena's first second)."""
@@ -199,7 +219,7 @@ class ArenaClock:
         """Until the arena has reached ``target`` (it stops earlier for other runners)."""
         with self._cond:
             self.wants[who] = target
-            self._cond.notify_all()
+            self._wake()
             while self.t < target - self.dt / 2 and not self.released:
                 if self._driving:
                     self._cond.wait(0.1)
@@ -211,7 +231,7 @@ class ArenaClock:
                     self._reach(min(min(self.wants.values()), step))
                 finally:
                     self._driving = False
-                    self._cond.notify_all()
+                    self._wake()
         if self.released:
             raise ArenaLostError("arena", "lockstep released")
 
@@ -221,12 +241,24 @@ class ArenaClock:
             self._cond.wait(0.05)  # another runner has not asked yet
             return
         self.seq += 1
-        self._put(ls.Grant(horizon, self.seq, n=dict(self.sent)))
+        self._pending = horizon
+        try:
+            self._put(ls.Grant(horizon, self.seq, n=dict(self.sent)))
+            self._await(horizon)
+        finally:
+            self._pending = None
+        self.t = horizon
+        for fn in self.on_reached:
+            fn(horizon)
+
+    def _await(self, horizon: float) -> None:
+        """Until the arena has reached ``horizon`` (lock held); release it and raise
+        :class:`ArenaLostError` after :data:`WAIT_WALL` s without progress."""
         progress, seen = time.monotonic(), dict(self._marks)
         while True:
             late = self._behind(horizon)
             if not late:
-                break
+                return
             now = time.monotonic()
             if self._marks != seen:
                 progress, seen = now, dict(self._marks)
@@ -241,9 +273,6 @@ class ArenaClock:
                                      f"{horizon:.3f} s granted, nothing for {WAIT_WALL:g} s "
                                      "of wall time")
             self._checked_wait()
-        self.t = horizon
-        for fn in self.on_reached:
-            fn(horizon)
 
     def close(self) -> None:
         self._stop.set()

@@ -76,7 +76,7 @@ class GcsNode:
         self.telemetry_count = 0
         self.heartbeat = True
         self.received: Counter[str] = Counter()  # samples per stream, decoded or dropped
-        self.on_receive = None  # called after each counted sample (lockstep waits)
+        self.on_receive = None  # on_receive(stream) after each counted sample (lockstep)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._session = None
@@ -231,7 +231,7 @@ class GcsNode:
     def _count(self, kind: str) -> None:
         self.received[kind] += 1
         if self.on_receive is not None:
-            self.on_receive()
+            self.on_receive(kind)
 
     def _heartbeat_loop(self) -> None:
         while not self._stop.is_set():
