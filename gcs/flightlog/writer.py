@@ -41,7 +41,7 @@ from foxglove import messages as fm
 
 from gcs.flightlog import scene
 from gcs.flightlog import schemas as sch
-from gcs.flightlog.encode import NonFiniteError, dumps, finite, stamp
+from gcs.flightlog.encode import NonFiniteError, dumps, finite, pose_parts, stamp, truth_messages
 from learnfly.records import IterationRecord, SetpointRecord
 
 MAX_CHUNK = 32 * 1024
@@ -230,15 +230,9 @@ class FlightLog:
         return False
 
     @staticmethod
-    def _pose_parts(position: Sequence[float],
-                    quaternion: Sequence[float]) -> tuple[fm.Vector3, fm.Quaternion]:
-        p = finite("position", position, 3)
-        w, x, y, z = finite("quaternion", quaternion, 4)
-        return fm.Vector3(x=p[0], y=p[1], z=p[2]), fm.Quaternion(x=x, y=y, z=z, w=w)
-
-    def _pose_msg(self, t_ns: int, position: Sequence[float], quaternion: Sequence[float],
+    def _pose_msg(t_ns: int, position: Sequence[float], quaternion: Sequence[float],
                   frame_id: str) -> fm.PoseInFrame:
-        p, q = self._pose_parts(position, quaternion)
+        p, q = pose_parts(position, quaternion)
         return fm.PoseInFrame(timestamp=stamp(t_ns), frame_id=frame_id,
                               pose=fm.Pose(position=p, orientation=q))
 
@@ -271,25 +265,26 @@ class FlightLog:
 
         def go() -> None:
             t_ns = self._t_ns(t)
-            pose = self._pose_msg(t_ns, position, quaternion, sch.FRAME_NED)
-            twist = {"t": float(t), "velocity": finite("velocity", velocity, 3),
-                     "rates": finite("rates", rates, 3),
-                     "quaternion": [float(q) for q in quaternion]}
-            if flags is not None:
-                twist["on_ground"] = bool(int(flags) & 1)
-                twist["armed"] = bool(int(flags) & 2)
-            s = dumps(twist)
-            p, q = self._pose_parts(position, quaternion)
-            tf = fm.FrameTransform(timestamp=stamp(t_ns), parent_frame_id=sch.FRAME_NED,
-                                   child_frame_id=veh, translation=p, rotation=q)
+            pose, tf, s = truth_messages(veh, t, t_ns, position, quaternion, velocity, rates,
+                                         flags)
             self._static_tf(t_ns)
-            self._write(topic, t_ns, self._channel(topic, fch.PoseInFrameChannel), pose, 100)
-            tft = sch.tf_topic(veh)
-            self._write(tft, t_ns, self._channel(tft, fch.FrameTransformChannel), tf, 100)
-            tw = sch.truth_twist_topic(veh)
-            self._write(tw, t_ns, self._channel(tw, None, sch.TRUTH_TWIST), s, len(s))
+            ch_pose, tft, ch_tf, tw, ch_tw = self._truth_channels(veh, topic)
+            self._write(topic, t_ns, ch_pose, pose, 100)
+            self._write(tft, t_ns, ch_tf, tf, 100)
+            self._write(tw, t_ns, ch_tw, s, len(s))
 
         return self._guard(topic, go)
+
+    def _truth_channels(self, veh: str, topic: str) -> tuple:
+        """(pose channel, tf topic, tf channel, twist topic, twist channel) of ``veh``."""
+        got = self._ch.get(("truth", veh))
+        if got is None:
+            tft, tw = sch.tf_topic(veh), sch.truth_twist_topic(veh)
+            got = (self._channel(topic, fch.PoseInFrameChannel), tft,
+                   self._channel(tft, fch.FrameTransformChannel), tw,
+                   self._channel(tw, None, sch.TRUTH_TWIST))
+            self._ch[("truth", veh)] = got
+        return got
 
     def _static_tf(self, t_ns: int) -> None:
         """``world`` (ENU, z up, for display) -> ``ned``, once, at the first truth sample."""
