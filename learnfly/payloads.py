@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 HEADER = struct.Struct("<BB")
@@ -55,11 +56,12 @@ class Schema:
     version: int
     fields: tuple[Field, ...]
 
-    @property
+    @cached_property
     def struct(self) -> struct.Struct:
+        """The fields' layout, little endian (built once: a schema never changes)."""
         return struct.Struct("<" + "".join(f"{f.count}{f.fmt}" for f in self.fields))
 
-    @property
+    @cached_property
     def size(self) -> int:
         return HEADER.size + self.struct.size
 

@@ -56,9 +56,31 @@ def stamp(t_ns: int) -> fm.Timestamp:
 def pose_parts(position: Sequence[float],
                quaternion: Sequence[float]) -> tuple[fm.Vector3, fm.Quaternion]:
     """A finite position and ``[w, x, y, z]`` quaternion as Foxglove messages."""
-    p = finite("position", position, 3)
-    w, x, y, z = finite("quaternion", quaternion, 4)
-    return fm.Vector3(x=p[0], y=p[1], z=p[2]), fm.Quaternion(x=x, y=y, z=z, w=w)
+    return _vector3(finite("position", position, 3)), \
+        _quaternion(finite("quaternion", quaternion, 4))
+
+
+def _vector3(p: list[float]) -> fm.Vector3:
+    return fm.Vector3(x=p[0], y=p[1], z=p[2])
+
+
+def _quaternion(q: list[float]) -> fm.Quaternion:
+    w, x, y, z = q
+    return fm.Quaternion(x=x, y=y, z=z, w=w)
+
+
+_TWIST = '{"t":%r,"velocity":[%r,%r,%r],"rates":[%r,%r,%r],"quaternion":[%r,%r,%r,%r]%s}'
+_FLAGS = ('', ',"on_ground":false,"armed":false', ',"on_ground":true,"armed":false',
+          ',"on_ground":false,"armed":true', ',"on_ground":true,"armed":true')
+
+
+def twist_json(t: float, velocity: list[float], rates: list[float], quaternion: list[float],
+               flags: int | None) -> str:
+    """:func:`dumps` of the truth twist ``{t, velocity, rates, quaternion[, on_ground,
+    armed]}`` from finite floats, formatted directly (``%r`` is JSON's float repr): the same
+    text in a third of the time."""
+    f = 0 if flags is None else 1 + (int(flags) & 3)
+    return _TWIST % (t, *velocity, *rates, *quaternion, _FLAGS[f])
 
 
 def truth_messages(veh: str, t: float, t_ns: int, position: Sequence[float],
@@ -66,15 +88,12 @@ def truth_messages(veh: str, t: float, t_ns: int, position: Sequence[float],
                    rates: Sequence[float], flags: int | None,
                    ) -> tuple[fm.PoseInFrame, fm.FrameTransform, str]:
     """The truth pose (frame ``ned``), the ``ned`` -> ``veh`` transform and the twist JSON
-    of one world-truth sample (:meth:`gcs.flightlog.FlightLog.log_truth`), built once."""
-    p, q = pose_parts(position, quaternion)
-    twist = {"t": float(t), "velocity": finite("velocity", velocity, 3),
-             "rates": finite("rates", rates, 3), "quaternion": [float(v) for v in quaternion]}
-    if flags is not None:
-        twist["on_ground"] = bool(int(flags) & 1)
-        twist["armed"] = bool(int(flags) & 2)
-    s = dumps(twist)
-    ts = stamp(t_ns)  # one stamp and one pose for both messages: they copy them
+    of one world-truth sample at a finite ``t`` (:meth:`gcs.flightlog.FlightLog.log_truth`),
+    built once; NonFiniteError or ValueError on a bad vector."""
+    pos, quat = finite("position", position, 3), finite("quaternion", quaternion, 4)
+    s = twist_json(float(t), finite("velocity", velocity, 3), finite("rates", rates, 3), quat,
+                   flags)
+    p, q, ts = _vector3(pos), _quaternion(quat), stamp(t_ns)  # shared: the messages copy
     pose = fm.PoseInFrame(timestamp=ts, frame_id=FRAME_NED,
                           pose=fm.Pose(position=p, orientation=q))
     tf = fm.FrameTransform(timestamp=ts, parent_frame_id=FRAME_NED, child_frame_id=veh,
