@@ -153,6 +153,14 @@ class MocapNode:
 TRUTH_SILENT_WALL = 3.0  # s of wall without truth: fcu-sim is gone
 
 
+def truth_silence_limit(lockstep: bool) -> float:
+    """Wall s without truth after which an orphaned mocap takes fcu-sim for gone. In
+    lockstep the truth pauses by design when the GCS dies: fcu-sim waits
+    ``learnfly.lockstep.SILENT_WALL`` s for grants before it runs free, and the cameras must
+    still be there when it does (the FCC waits for their marks)."""
+    return TRUTH_SILENT_WALL + (ls.SILENT_WALL if lockstep else 0.0)
+
+
 def _wait_orphan(node: MocapNode, parent: ParentWatch | None, stop: threading.Event) -> None:
     """Run until stopped, or until the spawning gcs is gone and the truth has stopped (the
     cameras stream while the FCC lands the vehicle; fcu-sim exits after the landing)."""
@@ -163,7 +171,7 @@ def _wait_orphan(node: MocapNode, parent: ParentWatch | None, stop: threading.Ev
             if math.isnan(orphan.since):
                 log.warning("the gcs that started this mocap (pid %d) is gone: exiting when "
                             "the truth stops", parent.pid)
-            silent = time.monotonic() - node.truth_wall > TRUTH_SILENT_WALL
+            silent = time.monotonic() - node.truth_wall > truth_silence_limit(node.lockstep)
             if orphan.update(time.monotonic(), silent):
                 log.warning("exiting: the gcs is gone and %s", "the truth stopped" if silent
                             else f"{orphan.max_wall:g} s of wall passed")

@@ -112,7 +112,7 @@ def test_kill_gcs_mid_flight_fcc_holds_then_lands(tmp_path):
         proc.wait()
         t_killed = time.monotonic()
         text = ""
-        for _ in range(60):  # the FCC's log says when it noticed, in sim time
+        for _ in range(120):  # the FCC's log says when it noticed, in sim time (30 s of wall)
             text = (run / "fcc.log").read_text()
             if "GCS lost: holding" in text:
                 break
