@@ -17,6 +17,7 @@ from gcs.flightlog.reader import iteration_records
 from gcs.flightlog.schemas import truth_topic
 from gcs.sweep import draw, load_sweep, run_sweep
 from learnfly.config import ConfigError
+from tests.dask_kit import local_cluster
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = ROOT / "missions" / "sweep_antx.yaml"
@@ -104,12 +105,10 @@ def test_small_sweep_summary_matches_the_mcaps(tmp_path):
 def test_sweep_on_a_dask_cluster_flies_the_same_runs(tmp_path):
     """``--scheduler``: the runs go to a LocalCluster's worker process over TCP loopback and
     give the numbers of the local run (each run depends on its own seeds only)."""
-    distributed = pytest.importorskip("distributed")
+    pytest.importorskip("distributed")
     path = _mission(tmp_path, runs=1, trials=1, truth_hz=10.0)
     _, local = run_sweep(path, tmp_path / "local", workers=1, progress=False)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", scheduler_port=0,
-                                  dashboard_address=None) as cluster:
+    with local_cluster(1) as cluster:
         rc = gcs_main(["sweep", str(path), "--out", str(tmp_path / "dask"), "--no-progress",
                        "--scheduler", cluster.scheduler_address])
     assert rc == 0

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from learnfly.parallel import add_executor_args, dask_executor, executor_from_args, run_map
+from tests.dask_kit import local_cluster
 
 cloudpickle.register_pickle_by_value(sys.modules[__name__])  # workers need not import tests
 
@@ -27,12 +28,10 @@ def test_local_and_process_pool_agree():
 
 @pytest.mark.timeout(120)
 def test_dask_cluster_gives_identical_results():
-    distributed = pytest.importorskip("distributed")
+    pytest.importorskip("distributed")
     seeds = list(range(16))
     local = run_map(seeded_draw, seeds, workers=1)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", scheduler_port=0,
-                                  dashboard_address=None) as cluster:
+    with local_cluster(2) as cluster:
         p = argparse.ArgumentParser()
         add_executor_args(p)
         a = p.parse_args(["--scheduler", cluster.scheduler_address])

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.dask_kit import local_cluster
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -23,11 +25,9 @@ def _study(*args: str) -> list[str]:
 
 @pytest.mark.timeout(180)
 def test_table_9_2_cli_on_a_local_cluster_equals_the_local_run():
-    distributed = pytest.importorskip("distributed")
+    pytest.importorskip("distributed")
     local = _study("--workers", "1")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", scheduler_port=0,
-                                  dashboard_address=None) as cluster:
+    with local_cluster(2) as cluster:
         remote = _study("--scheduler", cluster.scheduler_address)
     assert any("S-ILC" in line for line in local)
     assert remote == local
