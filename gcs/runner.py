@@ -31,8 +31,8 @@ from learnfly.records import IterationRecord
 from learnfly.vehicle import load_description
 
 __all__ = ["ArenaLink", "InProcessLink", "InvalidTrialError", "MissionAbortedError",
-           "MissionRunner", "NavState", "RunResult", "Trial", "iteration_record",
-           "make_learner", "thesis_model"]
+           "MissionRunner", "NavState", "RunResult", "Trial", "check_table", "first_table",
+           "iteration_record", "make_learner", "n_samples", "reference", "thesis_model"]
 
 
 class ArenaLink(Protocol):
@@ -95,6 +95,32 @@ def thesis_model(mission: Mission, n_samples: int) -> LiftedModel:
     sys = control.tf(list(tg.position_num), list(tg.position_den))
     return lift_continuous(sys, mission.learning.t_ilc, n_samples, delay=tg.position_delay,
                            n_axes=2)
+
+
+def n_samples(mission: Mission) -> int:
+    """Samples N of the mission's tables: the trajectory at t_ILC, both ends included."""
+    return int(round(mission.trajectory.duration / mission.learning.t_ilc)) + 1
+
+
+def first_table(mission: Mission, model: LiftedModel) -> np.ndarray:
+    """U_0 = the reference at the input times (N, 2) north/east."""
+    return mission.trajectory.position(model.input_times())[:, :2]
+
+
+def reference(mission: Mission, t_out: np.ndarray, t_s: float) -> np.ndarray:
+    """Y_d: the reference at the output times ``t_out`` of a trial started at ``t_s``."""
+    return mission.trajectory.position(np.asarray(t_out) - t_s)[:, :2]
+
+
+def check_table(mission: Mission, U: np.ndarray) -> None:
+    """Learnt set-points must stay inside the arena, with the FCC's braking margin (else
+    the FCC would refuse the table). (They may move faster than the vehicle: in the
+    serial arrangement they are set-points, not a path to fly.)"""
+    p = np.column_stack([U, np.full(len(U), -mission.trajectory.altitude)])
+    for q in p:
+        if not np.all(np.isfinite(q)) or not mission.arena.contains(q, ARENA_MARGIN):
+            raise MissionAbortedError(f"the learnt set-points leave the arena at "
+                                      f"{np.round(q, 2).tolist()}: not flying them")
 
 
 def learning_params(mission: Mission) -> dict:
@@ -199,7 +225,7 @@ class MissionRunner:
             last = f"{t[-1]:.2f} s" if t.size else "none"
             raise MissionAbortedError(f"trial {j}: mocap frames missing (last at {last})")
         Y = np.column_stack([np.interp(t_out, t, p[:, a]) for a in (0, 1)])
-        Y_d = self.m.trajectory.position(t_out - t_s)[:, :2]
+        Y_d = reference(self.m, t_out, t_s)
         health = None
         data = getattr(link, "health_data", None)
         if data is not None:
@@ -313,16 +339,6 @@ class MissionRunner:
             self.land()
             self.take_off()
 
-    def _check_table(self, U: np.ndarray) -> None:
-        """Learnt set-points must stay inside the arena, with the FCC's braking margin (else
-        the FCC would refuse the table). (They may move faster than the vehicle: in the
-        serial arrangement they are set-points, not a path to fly.)"""
-        p = np.column_stack([U, np.full(len(U), -self.m.trajectory.altitude)])
-        for q in p:
-            if not np.all(np.isfinite(q)) or not self.m.arena.contains(q, ARENA_MARGIN):
-                raise MissionAbortedError(f"the learnt set-points leave the arena at "
-                                          f"{np.round(q, 2).tolist()}: not flying them")
-
     # ---- the trial loop ---------------------------------------------------------------
     def learn_trials(self, U_first: np.ndarray, model: LiftedModel, n_trials: int, *,
                      label: str = "trial", stop_below: float | None = None,
@@ -335,7 +351,7 @@ class MissionRunner:
         learner = make_learner(m, model)
         result = RunResult(m.name, lp.algorithm, model, tags=dict(tags or {}))
         U = np.asarray(U_first, float)
-        self._check_table(U)
+        check_table(m, U)
         for j in range(n_trials):
             if j > 0:
                 self.between_trials()
@@ -350,7 +366,7 @@ class MissionRunner:
                 w0 = time.perf_counter()
                 U = np.asarray(learner.update(trial.U, trial.Y, trial.Y_d).U_next)
                 trial.update_seconds = time.perf_counter() - w0
-                self._check_table(U)
+                check_table(m, U)
                 self.say(f"          offline update ({lp.algorithm}) took "
                          f"{1000 * trial.update_seconds:.1f} ms")
             self._log(iteration_record(m, model, trial, U, self.link.now(), last,
@@ -371,7 +387,7 @@ class MissionRunner:
     def run(self, model: LiftedModel | None = None) -> RunResult:
         """``gcs fly``: take off, (identify,) the trials of the mission, land."""
         m, lp = self.m, self.m.learning
-        N = int(round(m.trajectory.duration / lp.t_ilc)) + 1
+        N = n_samples(m)
         self.take_off()
         self.select_controller(m.controller)
         if model is None and lp.model == "identified":
@@ -379,7 +395,7 @@ class MissionRunner:
             if self.flightlog is not None:
                 self.flightlog.event(self.link.now(), f"identified model: {ident.report()}")
         model = model or thesis_model(m, N)
-        U0 = m.trajectory.position(model.input_times())[:, :2]  # U_0 = the reference
+        U0 = first_table(m, model)  # U_0 = the reference
         result = self.learn_trials(U0, model, lp.iterations)
         self.land()
         return result

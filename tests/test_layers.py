@@ -2,8 +2,11 @@
 
 * ``learnfly`` imports nothing else of the repository;
 * ``fcu_sim`` and ``fcc`` import ``learnfly`` (and themselves) only;
-* ``gcs`` imports ``learnfly``, and ``fcc`` / ``fcu_sim`` only from its in-process arena
-  module (``gcs/inprocess.py``), which composes every core in one process;
+* ``gcs`` imports ``learnfly``, and ``fcc`` / ``fcu_sim`` only from its arena modules:
+  ``gcs/inprocess.py``, which composes every core in one process, and
+  ``gcs/batch_runner.py``, which flies a mission's learning trials for many simulated
+  vehicles at once on ``fcu_sim.batch`` (it stands in for the arena: the simulator is its
+  vehicle, there is no FCC or MAVLink to talk through);
 * ``studies`` and ``benchmarks`` may import anything.
 
 Lazy imports inside functions count as imports. A second test imports every FCC module with
@@ -28,7 +31,7 @@ ALLOWED = {
     "fcc": {"learnfly", "fcc"},
     "gcs": {"learnfly", "gcs"},
 }
-ARENA_MODULES = {"gcs/inprocess.py"}  # may compose fcu_sim and fcc cores
+ARENA_MODULES = {"gcs/inprocess.py", "gcs/batch_runner.py"}  # may compose fcu_sim, fcc
 
 
 def imported_packages(path: Path) -> list[tuple[int, str]]:
