@@ -50,7 +50,8 @@ from gcs.runner import MissionAbortedError, RunResult, Trial
 from learnfly.px4 import NavState
 from learnfly.records import IterationRecord
 
-SETTLE_S = 4.0  # s hovering at the start before every trial (the arena: settle + lead)
+SETTLE_S = 8.0  # s hovering at the start before every trial (the arena: settle + lead; a
+# wind needs ~8 s to bring every member of sweep_antx within the 5 cm settle tolerance)
 RECORD_S = 0.01  # s between recorded true states (the arena's 100 Hz mocap)
 ENGAGE_S = 0.5  # s of the single-vehicle harness to arm and enter OFFBOARD in the air
 MOCAP_STREAM = 7  # the measurement noise's generator: default_rng([seed, MOCAP_STREAM])
@@ -81,6 +82,7 @@ class MemberRun:
     records: list[IterationRecord] = field(default_factory=list)
     truth_t: np.ndarray | None = None
     truth_x: np.ndarray | None = None
+    sim_seconds: float = 0.0  # the member's flight, from the engage to the last trial
 
 
 def mocap_std(mission: Mission, member: Member) -> float:
@@ -187,6 +189,8 @@ def fly_batch(mission: Mission, members: Sequence[Member], trials: int, *,
         e = [r.result.trials[-1].e_pos for r in runs if len(r.result.trials) > j]
         say(f"batch: trial j = {j}: {len(e)} members, median e_pos "
             f"{100 * float(np.median(e)) if e else math.nan:.2f} cm")
+    for r in runs:
+        r.sim_seconds = batch.t
     if record_truth:
         t_all, x_all = np.concatenate(rec.t), np.concatenate(rec.x, axis=1)
         for k, r in enumerate(runs):

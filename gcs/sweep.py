@@ -220,8 +220,10 @@ def sweep_dir_for(base: str | Path, name: str) -> Path:
 
 def run_sweep(mission_file: str | Path, out: str | Path | None = None, *,
               workers: int | None = None, executor=None, runs: int | None = None,
-              trials: int | None = None, progress: bool = True) -> tuple[Path, dict]:
-    """Fly the sweep; return the sweep directory and the summary (also written there)."""
+              trials: int | None = None, progress: bool = True, batch: bool = False,
+              batch_size: int | None = None) -> tuple[Path, dict]:
+    """Fly the sweep; return the sweep directory and the summary (also written there).
+    ``batch``: on the batched tracking-only runner (:mod:`gcs.sweep_batch`)."""
     from gcs.sweep_report import write_report
     from learnfly.parallel import run_map
 
@@ -230,21 +232,39 @@ def run_sweep(mission_file: str | Path, out: str | Path | None = None, *,
     sweep_dir = Path(out) if out else sweep_dir_for(m.log_dir, m.name)
     sweep_dir.mkdir(parents=True, exist_ok=True)
     items = specs(mission_file, cfg, sweep_dir, m.seed)
-    t0 = time.monotonic()
+    t0, c0 = time.monotonic(), _cpu_seconds()
     stop = threading.Event()
     th = threading.Thread(target=_progress, args=(sweep_dir, len(items), t0, stop),
-                          daemon=True) if progress else None
+                          daemon=True) if progress and not batch else None
     if th:
         th.start()
     try:
-        results = run_map(run_one, items, workers=workers, executor=executor)
+        if batch:
+            from gcs.sweep_batch import run_batches
+
+            say = (lambda text: print(f"{text} ({time.monotonic() - t0:.0f} s)", flush=True)) \
+                if progress else None
+            results = run_batches(items, str(mission_file), cfg.trials, batch_size=batch_size,
+                                  workers=workers, executor=executor, progress=say)
+        else:
+            results = run_map(run_one, items, workers=workers, executor=executor)
     finally:
         stop.set()
         if th:
             th.join()
     wall = time.monotonic() - t0
-    summary = write_report(sweep_dir, m.name, cfg, results, wall)
+    summary = write_report(sweep_dir, m.name, cfg, results, wall,
+                           cpu_seconds=_cpu_seconds() - c0, batch=batch)
     return sweep_dir, summary
+
+
+def _cpu_seconds() -> float:
+    """CPU seconds of this process and its finished children (the local worker pool; a
+    Dask cluster's workers are not counted)."""
+    import resource
+
+    ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + ch.ru_utime + ch.ru_stime
 
 
 def add_arguments(p) -> None:
@@ -258,6 +278,14 @@ def add_arguments(p) -> None:
     p.add_argument("--runs", type=int, default=None, help="override sweep.runs")
     p.add_argument("--trials", type=int, default=None, help="override sweep.trials")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
+    p.add_argument("--batch", action="store_true",
+                   help="fly the runs on the batched tracking-only runner (gcs/batch_runner.py:"
+                        " every vehicle starts hovering at the trajectory start; no take-off,"
+                        " FCC, MAVLink or mocap transport), about 100x faster; see "
+                        "docs/sweep.md")
+    p.add_argument("--batch-size", type=int, default=None, metavar="N",
+                   help="with --batch: vehicles per batch (default: all in one batch in this "
+                        "process; several batches go to --workers / --scheduler)")
     add_executor_args(p)
 
 
@@ -266,10 +294,14 @@ def command(args) -> int:
     from gcs.sweep_report import format_summary
     from learnfly.parallel import executor_from_args
 
-    for flag in ("runs", "trials", "workers"):
+    if args.batch_size is not None and not args.batch:
+        print("gcs sweep: --batch-size needs --batch", file=sys.stderr)
+        return 2
+    for flag in ("runs", "trials", "workers", "batch_size"):
         v = getattr(args, flag)
         if v is not None and v < 1:
-            print(f"gcs sweep: --{flag} = {v}, must be >= 1", file=sys.stderr)
+            print(f"gcs sweep: --{flag.replace('_', '-')} = {v}, must be >= 1",
+                  file=sys.stderr)
             return 2
     try:
         m, cfg = load_sweep(args.mission)
@@ -277,11 +309,19 @@ def command(args) -> int:
         print(f"gcs sweep: mission refused: {exc}", file=sys.stderr)
         return 2
     n, t = args.runs or cfg.runs, args.trials or cfg.trials
+    if args.batch and m.controller != "px4":
+        print(f"gcs sweep: --batch flies controller: px4 only; {args.mission} sets controller: "
+              f"{m.controller} (fly it without --batch)", file=sys.stderr)
+        return 2
     print(f"gcs sweep: {m.name}: {n} perturbed vehicles x {t} trials "
           f"({', '.join(f'{k} {lo:g}..{hi:g}' for k, (lo, hi) in cfg.perturb.items())})")
+    if args.batch:
+        print("gcs sweep: --batch: the BATCHED TRACKING-ONLY runner (no take-off, FCC, MAVLink "
+              "or mocap transport; docs/sweep.md)")
     with executor_from_args(args) as ex:
         d, s = run_sweep(args.mission, args.out, workers=args.workers, executor=ex,
-                         runs=args.runs, trials=args.trials, progress=not args.no_progress)
+                         runs=args.runs, trials=args.trials, progress=not args.no_progress,
+                         batch=args.batch, batch_size=args.batch_size)
     print(format_summary(s))
     print(f"gcs sweep: report {d / 'report.md'}, plot {d / 'sweep.png'}, MCAPs {d}/run_*/")
     return 0

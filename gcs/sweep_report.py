@@ -38,7 +38,8 @@ def describe(r: dict[str, Any]) -> str:
 
 
 def summarize(results: list[dict[str, Any]], trials: int, converged_below: float,
-              wall_seconds: float) -> dict[str, Any]:
+              wall_seconds: float, cpu_seconds: float | None = None,
+              batch: bool = False) -> dict[str, Any]:
     """Per-trial median and 5-95 % of e_pos, fraction converged, the worst runs."""
     per_trial = []
     for j in range(trials):
@@ -57,13 +58,16 @@ def summarize(results: list[dict[str, Any]], trials: int, converged_below: float
               "status": results[k]["status"], "mcap": results[k].get("mcap")}
              for k in order[:N_WORST]]
     sim = float(sum(r.get("sim_seconds", 0.0) for r in results))
+    settle = [e for r in results for e in r.get("settle_error") or []]
     return {"runs": len(results), "trials": trials, "converged_below": converged_below,
             "per_trial": per_trial, "final_e_pos": [None if math.isnan(x) else float(x)
                                                     for x in final],
             "converged": int(converged.sum()),
             "fraction_converged": float(converged.mean()) if len(results) else math.nan,
             "stopped_early": int(sum(r["status"] != "ok" for r in results)),
-            "worst": worst, "wall_seconds": wall_seconds, "sim_seconds": sim,
+            "worst": worst, "wall_seconds": wall_seconds, "cpu_seconds": cpu_seconds,
+            "runner": "batch" if batch else "arena", "sim_seconds": sim,
+            "max_settle_error": max(settle) if settle else None,
             "vehicle_seconds_per_wall_second": sim / wall_seconds if wall_seconds > 0
             else math.nan}
 
@@ -81,8 +85,15 @@ def format_summary(s: dict[str, Any]) -> str:
     lines.append(f"converged (last e_pos < {100 * s['converged_below']:g} cm): "
                  f"{s['converged']}/{s['runs']} = {100 * s['fraction_converged']:.1f} %; "
                  f"stopped early: {s['stopped_early']}")
-    lines.append(f"wall {s['wall_seconds']:.1f} s, {s['sim_seconds']:.0f} vehicle-seconds, "
+    cpu = "" if s.get("cpu_seconds") is None else f" (CPU {s['cpu_seconds']:.1f} s)"
+    lines.append(f"wall {s['wall_seconds']:.1f} s{cpu}, {s['sim_seconds']:.0f} vehicle-seconds, "
                  f"{s['vehicle_seconds_per_wall_second']:.2f} vehicle-s per wall-s")
+    if s.get("runner") == "batch":
+        lines.append("runner: BATCHED TRACKING-ONLY (gcs sweep --batch: no take-off, FCC, "
+                     "MAVLink or mocap transport)")
+        if s.get("max_settle_error") is not None:
+            lines.append(f"largest horizontal offset at a trial start: "
+                         f"{100 * s['max_settle_error']:.2f} cm (after a fixed hover)")
     lines.append("worst runs:")
     for w in s["worst"]:
         e = "-" if w["final_e_pos"] is None else f"{100 * w['final_e_pos']:.2f} cm"
@@ -141,18 +152,26 @@ def plot(path: Path, results: list[dict[str, Any]], s: dict[str, Any], title: st
 
 
 def write_report(sweep_dir: Path, name: str, cfg, results: list[dict[str, Any]],
-                 wall_seconds: float) -> dict[str, Any]:
+                 wall_seconds: float, cpu_seconds: float | None = None,
+                 batch: bool = False) -> dict[str, Any]:
     """summary.json, report.md and sweep.png / .svg in ``sweep_dir``; returns the summary."""
-    s = summarize(results, cfg.trials, cfg.converged_below, wall_seconds)
+    s = summarize(results, cfg.trials, cfg.converged_below, wall_seconds, cpu_seconds, batch)
     s["mission"] = name
     s["perturb"] = {k: list(v) for k, v in cfg.perturb.items()}
     s["seed"] = cfg.seed
     (sweep_dir / "summary.json").write_text(json.dumps(s, indent=1))
     (sweep_dir / "results.json").write_text(json.dumps(results, indent=1))
-    plot(sweep_dir / "sweep", results, s, name)
+    plot(sweep_dir / "sweep", results, s, name + (" (batched, tracking only)" if batch else ""))
+    runner = ""
+    if batch:
+        from gcs.sweep_batch import OMITS
+
+        runner = ("**Runner: the BATCHED TRACKING-ONLY runner** (`gcs sweep --batch`, "
+                  f"`gcs/batch_runner.py`), not the full in-process arena. It omits {OMITS}. "
+                  f"Wall time {wall_seconds:.1f} s.\n\n")
     ranges = "\n".join(f"| {k} | {v[0]:g} | {v[1]:g} |" for k, v in cfg.perturb.items())
     (sweep_dir / "report.md").write_text(
-        f"# Sweep of `{name}`\n\n{s['runs']} runs x {s['trials']} trials, draws seeded "
+        f"# Sweep of `{name}`\n\n{runner}{s['runs']} runs x {s['trials']} trials, draws seeded "
         f"{cfg.seed}.\n\n| perturbation | low | high |\n| --- | --- | --- |\n{ranges}\n\n"
         f"```\n{format_summary(s)}\n```\n\n![sweep](sweep.png)\n\nOne MCAP per run: "
         f"`run_NNN/run.mcap`; per-run numbers in `results.json`.\n")
