@@ -103,8 +103,8 @@ def summarize(results: list[dict], steady_from: int) -> list[dict]:
             e = np.concatenate([r["e_pos"] for r in rs])
             ok = np.all(np.isfinite(e), axis=1)
             first, steady = e[ok, 1], e[ok, steady_from:].mean(axis=1)
-            per_seed = [(np.nanmean(r["e_pos"][:, 1]), np.nanmean(r["e_pos"][:, steady_from:]))
-                        for r in rs]
+            kept = [r["e_pos"][np.all(np.isfinite(r["e_pos"]), axis=1)] for r in rs]
+            per_seed = [(k[:, 1].mean(), k[:, steady_from:].mean()) for k in kept if len(k)]
             row[a] = {"E0": float(e[ok, 0].mean()), "n": int(ok.sum()), "lost": int((~ok).sum()),
                       "first": (float(first.mean()), float(first.std(ddof=1))),
                       "steady": (float(steady.mean()), float(steady.std(ddof=1))),

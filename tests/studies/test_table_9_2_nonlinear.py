@@ -31,7 +31,7 @@ def _result(level, alg, seed, e):
 
 def test_statistics_pool_the_seeds_and_count_the_lost():
     S0 = [[0.8, 0.10, 0.04, 0.02], [0.8, 0.12, 0.05, 0.03]]
-    S1 = [[0.8, 0.14, 0.06, 0.04], [0.8, np.nan, np.nan, np.nan]]  # lost after j = 0
+    S1 = [[0.8, 0.14, 0.06, 0.04], [0.8, 0.30, np.nan, np.nan]]  # lost after j = 1
     K0 = [[0.8, 0.11, 0.05, 0.03], [0.8, 0.12, 0.06, 0.04]]
     K1 = [[0.8, 0.16, 0.07, 0.05], [0.8, 0.20, 0.08, 0.06]]
     rows = summarize([_result(5, "S-ILC", 0, S0), _result(5, "S-ILC", 1, S1),
