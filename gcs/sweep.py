@@ -11,6 +11,8 @@ Runs are independent map items on :func:`learnfly.parallel.run_map` (local proce
 a Dask cluster, ``--scheduler``); each writes ``run_NNN/run.mcap`` and
 ``run_NNN/result.json``, which the progress line counts. :mod:`gcs.sweep_report` turns the
 results into the summary. The draws of run i depend only on (``sweep.seed``, i).
+``--batch`` flies the same runs on the batched tracking-only runner instead
+(:mod:`gcs.sweep_batch`, :mod:`gcs.batch_runner`).
 """
 
 from __future__ import annotations
@@ -281,8 +283,8 @@ def add_arguments(p) -> None:
     p.add_argument("--batch", action="store_true",
                    help="fly the runs on the batched tracking-only runner (gcs/batch_runner.py:"
                         " every vehicle starts hovering at the trajectory start; no take-off,"
-                        " FCC, MAVLink or mocap transport), about 100x faster; see "
-                        "docs/sweep.md")
+                        " FCC, MAVLink or mocap transport): the same draws, ~20x less wall "
+                        "for the flights; see docs/sweep.md")
     p.add_argument("--batch-size", type=int, default=None, metavar="N",
                    help="with --batch: vehicles per batch (default: all in one batch in this "
                         "process; several batches go to --workers / --scheduler)")
