@@ -71,8 +71,9 @@ def dask_executor(scheduler: str, timeout: float = 30.0) -> Iterator[Executor]:
 
 def add_executor_args(p: argparse.ArgumentParser, workers: int | None = None) -> None:
     """``--workers N`` (local processes) and ``--scheduler ADDRESS`` (a Dask cluster)."""
+    default = "all cores" if workers is None else str(workers)
     p.add_argument("--workers", type=int, default=workers,
-                   help="local worker processes (default: all cores; 1 runs in-process)")
+                   help=f"local worker processes (default: {default}; 1 runs in-process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run the map on the Dask cluster at ADDRESS, e.g. "
                         "tcp://127.0.0.1:8786 (needs learnfly[cluster]); --workers is then "
