@@ -19,6 +19,7 @@ from gcs.links import LinkOptions, open_link
 from gcs.mission import load_mission
 from gcs.runner import MissionAbortedError, MissionRunner
 from gcs.sweep import run_sweep
+from tests.dask_kit import local_cluster
 
 ROOT = Path(__file__).resolve().parents[2]
 SILC = ROOT / "missions" / "eight_antx_silc.yaml"
@@ -125,3 +126,20 @@ def test_a_tiny_batched_sweep_end_to_end(tmp_path, capsys):
                            batch_size=2)
     assert chunked["final_e_pos"] == s["final_e_pos"]
     assert chunked["per_trial"] == s["per_trial"]
+
+
+@pytest.mark.timeout(180)
+def test_batches_on_a_dask_cluster_fly_the_local_numbers(tmp_path):
+    """``--batch --batch-size 1 --scheduler``: each batch is a task on a LocalCluster's
+    worker and the summary is the local one."""
+    pytest.importorskip("distributed")
+    path = _sweep_mission(tmp_path, runs=2, trials=2, truth_hz=10.0)
+    _, local = run_sweep(path, tmp_path / "local", progress=False, batch=True)
+    with local_cluster(1) as cluster:
+        rc = gcs_main(["sweep", str(path), "--batch", "--batch-size", "1", "--no-progress",
+                       "--out", str(tmp_path / "dask"), "--scheduler",
+                       cluster.scheduler_address])
+    assert rc == 0
+    remote = json.loads((tmp_path / "dask" / "summary.json").read_text())
+    assert remote["final_e_pos"] == local["final_e_pos"]
+    assert remote["per_trial"] == local["per_trial"]
