@@ -16,7 +16,7 @@ It is the in-process arena of :mod:`gcs.inprocess` cut down to what the learning
   ``mocap.position_std``): the arena's GCS interpolates the mocap frames at the output
   times, and a frame is the truth at its capture time plus that noise. The FCU's own
   vision fixes (the vehicle file's rate and latency) get the same std;
-* e_pos, the learner (one per member: :func:`gcs.runner.make_learner`, the nominal
+* e_pos, the learner (one per member: :func:`gcs.trials.make_learner`, the nominal
   model), the reference and the arena check of U_{j+1} are :mod:`gcs.runner`'s.
 
 Omitted against ``gcs fly --inprocess``: take-off and landing, the FCC (its geofence,
@@ -43,10 +43,10 @@ from fcu_sim.batch import Batch
 from fcu_sim.control.position import TrajectorySetpoint
 from fcu_sim.harness import Simulation
 from fcu_sim.vehicle import load_vehicle
-from gcs import runner
+from gcs import trials as trial_defs
 from gcs.learning import LiftedModel, e_pos
 from gcs.mission import Mission
-from gcs.runner import MissionAbortedError, RunResult, Trial
+from gcs.trials import MissionAbortedError, RunResult, Trial
 from learnfly.px4 import NavState
 from learnfly.records import IterationRecord
 
@@ -71,7 +71,7 @@ class Member:
 
 @dataclass
 class MemberRun:
-    """A member's trials (:class:`gcs.runner.RunResult`), why it stopped (``"ok"``), its
+    """A member's trials (:class:`gcs.trials.RunResult`), why it stopped (``"ok"``), its
     horizontal truth error at each trial start [m], the ``stop`` records of its trials and,
     with ``record_truth``, its true states (t (S,), x (S, 17))."""
 
@@ -155,13 +155,13 @@ def fly_batch(mission: Mission, members: Sequence[Member], trials: int, *,
         raise ValueError("fly_batch: no members")
     say = progress or (lambda _: None)
     lp = mission.learning
-    model = model or runner.thesis_model(mission, runner.n_samples(mission))
-    U0 = runner.first_table(mission, model)
-    runner.check_table(mission, U0)
+    model = model or trial_defs.thesis_model(mission, trial_defs.n_samples(mission))
+    U0 = trial_defs.first_table(mission, model)
+    trial_defs.check_table(mission, U0)
     runs = [MemberRun(mb, RunResult(mission.name, lp.algorithm, model,
                                     tags={"seed": mb.seed, "runner": "batch"}))
             for mb in members]
-    learners = [runner.make_learner(mission, model) for _ in members]
+    learners = [trial_defs.make_learner(mission, model) for _ in members]
     rngs = [np.random.default_rng([mb.seed, MOCAP_STREAM]) for mb in members]
     stds = np.array([mocap_std(mission, mb) for mb in members])
     batch = Batch.from_simulations([hovering(mission, mb) for mb in members])
@@ -181,7 +181,7 @@ def fly_batch(mission: Mission, members: Sequence[Member], trials: int, *,
         t_out = model.output_times(t_s)
         t, x = rec.run(math.ceil((t_out[-1] - t_s) / RECORD_S) * RECORD_S + RECORD_S)
         batch.set_stream(hold, lp.t_ilc)
-        Y_d = runner.reference(mission, t_out, t_s)
+        Y_d = trial_defs.reference(mission, t_out, t_s)
         for k in flying:
             _measure_and_learn(mission, model, runs[k], learners[k], j, U, k, t_s, t_out,
                                t, x[k], rngs[k], stds[k], last=j + 1 >= trials,
@@ -217,12 +217,12 @@ def _measure_and_learn(mission: Mission, model: LiftedModel, run: MemberRun, lea
         U_next = np.asarray(learner.update(trial.U, trial.Y, trial.Y_d).U_next)
         trial.update_seconds = time.perf_counter() - w0
         try:
-            runner.check_table(mission, U_next)
+            trial_defs.check_table(mission, U_next)
         except MissionAbortedError as exc:
             run.status = f"MissionAbortedError: {exc}"
         else:
             U[k] = U_next
-    run.records.append(runner.iteration_record(mission, model, trial, U_next, now, last,
+    run.records.append(trial_defs.iteration_record(mission, model, trial, U_next, now, last,
                                         run.result.tags))
     run.result.U_next = U_next
 
