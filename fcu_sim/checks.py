@@ -81,10 +81,15 @@ def setpoint_acceptable(sp: TrajectorySetpoint | AttitudeSetpoint) -> bool:
     with every axis set and no infinity (NaN is "not set"); an attitude set-point with a
     unit quaternion or roll and pitch rates, and a finite thrust in 0..1."""
     if isinstance(sp, TrajectorySetpoint):
-        arrays = (sp.position, sp.velocity, sp.acceleration)
-        finite_or_nan = all(not np.any(np.isinf(a)) for a in arrays) and \
-            not math.isinf(sp.yaw)
-        return sp.is_valid() and finite_or_nan
+        if math.isinf(sp.yaw):
+            return False
+        for p, v, a in zip(np.asarray(sp.position, dtype=float).tolist(),
+                           np.asarray(sp.velocity, dtype=float).tolist(),
+                           np.asarray(sp.acceleration, dtype=float).tolist(), strict=True):
+            if math.isinf(p) or math.isinf(v) or math.isinf(a) or \
+                    not (math.isfinite(p) or math.isfinite(v) or math.isfinite(a)):
+                return False  # an infinity, or an axis with nothing set
+        return True
     q_ok = np.all(np.isfinite(sp.q_d)) and abs(np.linalg.norm(sp.q_d) - 1) < 1e-2
     rates_ok = np.all(np.isfinite(sp.body_rates[:2]))
     return bool((q_ok or rates_ok) and math.isfinite(sp.thrust) and 0 <= sp.thrust <= 1)

@@ -72,6 +72,8 @@ class Commander(FlightTasks):
         self.manual: Sticks | None = None  # the latest MANUAL_CONTROL (POSCTL, ALTCTL)
         self.manual_task = ManualTask()
         self.orbit_task: Orbit | None = None  # DO_ORBIT
+        self._watch_key: tuple = ()  # what the failsafe watch was built for
+        self._watch: failsafe.Watch | None = None
 
     @property
     def landed_state(self) -> LandedState:
@@ -292,10 +294,24 @@ class Commander(FlightTasks):
                 self.disarm(t, force=True, reason="auto disarm, no take-off")
 
     def _failsafes(self, t: float, est: Estimate) -> None:
-        """Ask :func:`fcu_sim.failsafe.evaluate` and apply its decision."""
+        """Ask :func:`fcu_sim.failsafe.evaluate` and apply its decision. The steady tick
+        (nothing to decide) costs a few float comparisons: the :class:`failsafe.Watch` of
+        the situation is rebuilt only when the mode, the landed state, the set-point kind,
+        the failsafe flag, the fence or a parameter changes."""
+        flying = self.landed_state != LandedState.ON_GROUND
+        key = (self.params.version, self.nav_state, flying, type(self.offboard_sp),
+               self.failsafe, self.geofence)
+        if key != self._watch_key:
+            self._watch_key = key
+            self._watch = failsafe.watch(
+                self.nav_state, flying, isinstance(self.offboard_sp, TrajectorySetpoint),
+                self.failsafe, self.fence_active(),
+                self.nav_state in (NavState.POSCTL, NavState.ALTCTL), self.params)
+        if self._watch.calm(t, est.position_valid, self.offboard_sp_time,
+                            self._failsafe_hold_until):
+            return
         d = failsafe.evaluate(failsafe.Situation(
-            t=t, nav_state=self.nav_state,
-            flying=self.landed_state != LandedState.ON_GROUND,
+            t=t, nav_state=self.nav_state, flying=flying,
             position_valid=est.position_valid,
             offboard_position_setpoints=isinstance(self.offboard_sp, TrajectorySetpoint),
             offboard_sp_time=self.offboard_sp_time, active=self.failsafe,

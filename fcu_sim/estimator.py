@@ -69,7 +69,8 @@ class Estimator:
         self.P[:] = np.diag([1.0, 0.25, 0.01])
         self._dt = -1.0
         self.acc_ned = np.zeros(3)  # kinematic acceleration estimate (NED)
-        self._mask = np.zeros(3, dtype=np.bool_)
+        self._fusion_version = -1  # ParamStore.version of _fusions (see _fusion)
+        self._fusions: dict[str, tuple[np.ndarray, float, bool] | None] = {}
         self._acc = np.zeros(4)  # rotated specific force summed since the last predict; count
         self.status = EstimatorStatus(attitude_valid=True)
         self._t = 0.0
@@ -111,30 +112,38 @@ class Estimator:
 
     def fuse_position(self, sample: PositionSample, source: str) -> bool:
         """Fuse a position fix from ``source`` ('vision' or 'gps'); return True if used."""
-        p = self.params
-        mask = self._mask
-        if source == "vision":
-            bits = int(p["EKF2_EV_CTRL"])
-            mask[0] = mask[1] = (bits & EV_HPOS) != 0
-            mask[2] = (bits & EV_VPOS) != 0
-            std = p["EKF2_EVP_NOISE"]
-            if bits & EV_YAW and math.isfinite(sample.yaw):
-                self.fuse_yaw(sample.yaw)
-        else:
-            bits = int(p["EKF2_GPS_CTRL"])
-            if int(p["EKF2_EV_CTRL"]) & (EV_HPOS | EV_VPOS):
-                return False  # vision configured: the GPS-like source is off
-            mask[0] = mask[1] = (bits & GPS_HPOS) != 0
-            mask[2] = (bits & GPS_ALT) != 0
-            std = p["EKF2_GPS_P_NOISE"]
-        if not position_fuse(self.x, self.P, np.asarray(sample.position, dtype=float), mask,
-                             std * std):
+        fusion = self._fusion(source)
+        if fusion is None:
+            return False  # vision configured: the GPS-like source is off
+        mask, r, fuse_yaw = fusion
+        if fuse_yaw and math.isfinite(sample.yaw):
+            self.fuse_yaw(sample.yaw)
+        if not position_fuse(self.x, self.P, np.asarray(sample.position, dtype=float), mask, r):
             return False
         st = self.status
         st.time_last_aiding = self._t
         st.vision_fused = source == "vision"
         st.gps_fused = source == "gps"
         return True
+
+    def _fusion(self, source: str) -> tuple[np.ndarray, float, bool] | None:
+        """How a fix from ``source`` is fused, from the parameters (rebuilt when one
+        changes): the axes (vision ``EKF2_EV_CTRL`` bits 1, 2; GPS ``EKF2_GPS_CTRL`` bits
+        1, 2), the variance (``EKF2_EVP_NOISE`` / ``EKF2_GPS_P_NOISE`` squared) and whether
+        the vision yaw is fused (bit 8); None for GPS while vision is configured."""
+        p = self.params
+        if self._fusion_version != p.version:
+            ev = int(p["EKF2_EV_CTRL"])
+            gps = int(p["EKF2_GPS_CTRL"])
+            std_ev, std_gps = p["EKF2_EVP_NOISE"], p["EKF2_GPS_P_NOISE"]
+            self._fusions = {
+                "vision": (np.array([ev & EV_HPOS, ev & EV_HPOS, ev & EV_VPOS]) != 0,
+                           std_ev * std_ev, bool(ev & EV_YAW)),
+                "gps": None if ev & (EV_HPOS | EV_VPOS) else (
+                    np.array([gps & GPS_HPOS, gps & GPS_HPOS, gps & GPS_ALT]) != 0,
+                    std_gps * std_gps, False)}
+            self._fusion_version = p.version
+        return self._fusions["vision" if source == "vision" else "gps"]
 
     # ---- outputs --------------------------------------------------------------------
     @property

@@ -70,6 +70,41 @@ def needs_position(nav_state: NavState, offboard_position_setpoints: bool) -> bo
                                            and offboard_position_setpoints)
 
 
+@dataclass(frozen=True)
+class Watch:
+    """The per-tick part of :func:`evaluate` while the mode, the landed state, the kind of
+    offboard set-point, the failsafe flag, the fence and the parameters stay as they are:
+    built once by :func:`watch`, then :meth:`calm` tells with a few float comparisons
+    whether ``evaluate`` would return the empty :class:`Decision` (nothing to apply), so
+    that the commander's steady tick skips the full evaluation."""
+
+    always: bool  # the geofence or the manual-loss check runs: evaluate every tick
+    position_needed: bool  # flying in a mode that needs the position: its loss acts
+    offboard_loss_t: float  # COM_OF_LOSS_T in OFFBOARD, inf in the other modes
+    hold: bool  # a failsafe hold in AUTO_LOITER whose end is watched
+
+    def calm(self, t: float, position_valid: bool, offboard_sp_time: float,
+             hold_until: float) -> bool:
+        """True if :func:`evaluate` would decide nothing (no action, no message, the
+        breach flag not evaluated) at sim time ``t``."""
+        return not self.always and (position_valid or not self.position_needed) and \
+            not t - offboard_sp_time > self.offboard_loss_t and \
+            not (self.hold and t >= hold_until)
+
+
+def watch(nav_state: NavState, flying: bool, offboard_position_setpoints: bool, active: bool,
+          fence: bool, manual: bool, params: ParamStore) -> Watch:
+    """The :class:`Watch` of a situation (``fence``: a geofence is evaluated, i.e.
+    ``geofence_contains`` is not None; ``manual``: a manual mode, where ``manual_lost``
+    is evaluated)."""
+    offboard = nav_state == NavState.OFFBOARD
+    return Watch(always=fence or manual,
+                 position_needed=flying and needs_position(nav_state,
+                                                           offboard_position_setpoints),
+                 offboard_loss_t=params["COM_OF_LOSS_T"] if offboard else math.inf,
+                 hold=active and nav_state == NavState.AUTO_LOITER)
+
+
 def evaluate(s: Situation, params: ParamStore) -> Decision:
     """The failsafe action for situation ``s``.
 

@@ -163,10 +163,9 @@ class FlightTasks:
             return sp.thrust > 0.5 * self.params["MPC_THR_HOVER"] and \
                 self.nav_state == NavState.OFFBOARD
         if self.nav_state == NavState.OFFBOARD and isinstance(sp, TrajectorySetpoint):
-            above = np.isfinite(sp.position[2]) and sp.position[2] < est.position[2] - 0.2
-            up_v = np.isfinite(sp.velocity[2]) and sp.velocity[2] < -0.1
-            up_a = np.isfinite(sp.acceleration[2]) and sp.acceleration[2] < -0.1
-            return bool(above or up_v or up_a)
+            z, vz, az = float(sp.position[2]), float(sp.velocity[2]), float(sp.acceleration[2])
+            return bool(math.isfinite(z) and z < est.position[2] - 0.2) or \
+                (math.isfinite(vz) and vz < -0.1) or (math.isfinite(az) and az < -0.1)
         if self.nav_state in (NavState.POSCTL, NavState.ALTCTL):  # throttle stick up
             return bool(self.manual_ok(t) and self.manual.throttle
                         > self.params["MPC_HOLD_DZ"])

@@ -98,6 +98,7 @@ class Simulation:
         self._outer_period = round(rates.physics_hz / rates.outer_hz)
         self._vis_period = max(1, round(rates.physics_hz / vis_p.rate_hz))
         self._gps_period = max(1, round(rates.physics_hz / gps_p.rate_hz))
+        self._event_periods = (self._outer_period, self._vis_period, self._gps_period)
         self._omega_ref = np.zeros(4)
         self._v_prev_imu = self.body.velocity.copy()
         self.rejected_setpoints = 0
@@ -141,18 +142,30 @@ class Simulation:
         """The next tick after this one at which Python runs (:meth:`_events`): a position
         loop, vision or GPS tick, a user task, a set-point delivery, or ``end``."""
         tick = self.tick
-        candidates = [end]
-        periods = [self._outer_period, self._vis_period, self._gps_period]
-        late = any(task.next_tick <= tick for task in self._tasks) or \
-            (self._link and self._link[0][0] <= tick)
-        if late:  # a task or set-point that came due during this tick's events runs at
-            periods.append(self._inner_period)  # the next rate-loop tick, as it always has
-        for period in periods:
-            candidates.append((tick // period + 1) * period)
-        candidates.extend(task.next_tick for task in self._tasks if task.next_tick > tick)
-        if self._link and self._link[0][0] > tick:
-            candidates.append(self._link[0][0])
-        return min(candidates)
+        nxt = end
+        for period in self._event_periods:
+            due = (tick // period + 1) * period
+            if due < nxt:
+                nxt = due
+        late = False  # a task or set-point that came due during this tick's events runs
+        for task in self._tasks:  # at the next rate-loop tick, as it always has
+            if task.next_tick > tick:
+                if task.next_tick < nxt:
+                    nxt = task.next_tick
+            else:
+                late = True
+        if self._link:
+            due = self._link[0][0]
+            if due > tick:
+                if due < nxt:
+                    nxt = due
+            else:
+                late = True
+        if late:
+            due = (tick // self._inner_period + 1) * self._inner_period
+            if due < nxt:
+                nxt = due
+        return nxt
 
     def _step_until(self, end: int) -> None:
         """Run this tick's Python events, then the compiled step up to the next one."""
@@ -178,11 +191,12 @@ class Simulation:
                 imu.refill()
 
     def _events(self) -> None:
-        tick, t = self.tick, self.t
+        tick = self.tick
+        t = tick * self.dt
         ap = self.autopilot
-        while self._link and self._link[0][0] <= tick:
-            sp = self._link.popleft()[1]
-            if not ap.commander.offboard_setpoint(t, sp):
+        link = self._link
+        while link and link[0][0] <= tick:
+            if not ap.commander.offboard_setpoint(t, link.popleft()[1]):
                 self.rejected_setpoints += 1
         vis = tick % self._vis_period == 0 and self.vision_enabled
         gps = tick % self._gps_period == 0
@@ -195,10 +209,11 @@ class Simulation:
                 for s in self.gps.poll(t, self.body.position.copy(), yaw):
                     ap.on_position_fix(s, "gps")
                     ap.on_heading(s.yaw)
-        for task in list(self._tasks):
-            if task.next_tick <= tick:
-                task.next_tick += task.period
-                task.fn(self, t)
+        if self._tasks:
+            for task in list(self._tasks):
+                if task.next_tick <= tick:
+                    task.next_tick += task.period
+                    task.fn(self, t)
         if tick % self._outer_period == 0:
             ap.outer_update(t)
 

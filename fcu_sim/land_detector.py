@@ -39,6 +39,8 @@ class LandDetector:
         self._contact_since = -math.inf
         self._vz_window = (-math.inf, 0.0)
         self._vz_was_steady = False
+        self._thr_version = -1  # ParamStore.version of _thr_low
+        self._thr_low = 0.0
 
     def on_arm(self) -> None:
         """Armed: on the ground, not yet taken off."""
@@ -84,16 +86,10 @@ class LandDetector:
         if self.state == LandedState.TAKEOFF and home_down - position[2] > self.TAKEOFF_HEIGHT:
             self.state = LandedState.IN_AIR
             self.took_off = True
-        hover = self.params["MPC_THR_HOVER"]
-        thr_min = self.params["MPC_THR_MIN"]
-        low_thrust = thrust < thr_min + 0.3 * (hover - thr_min)
-        still = abs(velocity[2]) < self.STILL_VZ and np.linalg.norm(velocity[:2]) < \
-            self.STILL_VXY
-        if nav_state == NavState.DESCEND and not velocity_valid:
-            still = self._vz_steady(t, float(velocity[2]))
-        descending_mode = nav_state in (NavState.AUTO_LAND, NavState.DESCEND)
         # ground contact: low thrust, or no vertical motion although a descent is commanded
-        if not ((low_thrust or descending_mode) and still):
+        # (the steady tick in the air, neither, stops here)
+        if not (thrust < self._low_thrust() or nav_state in _DESCENDING) or \
+                not self._still(t, velocity, velocity_valid, nav_state):
             self._contact_since = -math.inf
             return False
         if self._contact_since == -math.inf:
@@ -104,6 +100,25 @@ class LandDetector:
         self.landed_since = t
         self._contact_since = -math.inf
         return True
+
+    def _low_thrust(self) -> float:
+        """The thrust below which the vehicle may rest on the ground: 30 % of the way from
+        ``MPC_THR_MIN`` to ``MPC_THR_HOVER`` (recomputed when a parameter changes)."""
+        if self._thr_version != self.params.version:
+            hover, thr_min = self.params["MPC_THR_HOVER"], self.params["MPC_THR_MIN"]
+            self._thr_low = thr_min + 0.3 * (hover - thr_min)
+            self._thr_version = self.params.version
+        return self._thr_low
+
+    def _still(self, t: float, velocity: np.ndarray, velocity_valid: bool,
+               nav_state: NavState) -> bool:
+        """No motion: |vz| and the horizontal speed below ``STILL_VZ`` / ``STILL_VXY``, or
+        in an open-loop descent without a valid velocity a steady vz (:meth:`_vz_steady`)."""
+        if nav_state == NavState.DESCEND and not velocity_valid:
+            return self._vz_steady(t, float(velocity[2]))
+        vx, vy = float(velocity[0]), float(velocity[1])
+        return abs(velocity[2]) < self.STILL_VZ and math.sqrt(vx * vx + vy * vy) < \
+            self.STILL_VXY
 
     def _vz_steady(self, t: float, vz: float) -> bool:
         """Ground contact in an open-loop descent without a valid velocity: the
@@ -123,3 +138,6 @@ class LandDetector:
         self._vz_was_steady = abs(vz - vz0) < self.DESCEND_STEADY_DVZ
         self._vz_window = (t, vz)
         return self._vz_was_steady
+
+
+_DESCENDING = (NavState.AUTO_LAND, NavState.DESCEND)  # modes that command a descent

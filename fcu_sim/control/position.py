@@ -23,6 +23,7 @@ from fcu_sim.blas_order import dot2, dot3
 from learnfly.px4 import ParamStore
 
 G = 9.81
+_NAN3 = np.full(3, math.nan)  # "not set" (copied, never handed out)
 
 
 @dataclass
@@ -37,15 +38,12 @@ class TrajectorySetpoint:
 
     @staticmethod
     def empty() -> TrajectorySetpoint:
-        nan3 = np.full(3, math.nan)
-        return TrajectorySetpoint(nan3.copy(), nan3.copy(), nan3.copy())
+        return TrajectorySetpoint(_NAN3.copy(), _NAN3.copy(), _NAN3.copy())
 
     @staticmethod
     def hold(position: np.ndarray, yaw: float) -> TrajectorySetpoint:
-        sp = TrajectorySetpoint.empty()
-        sp.position = np.array(position, dtype=float)
-        sp.yaw = yaw
-        return sp
+        return TrajectorySetpoint(np.array(position, dtype=float), _NAN3.copy(), _NAN3.copy(),
+                                  yaw)
 
     def is_valid(self) -> bool:
         """At least one of position, velocity, acceleration is set on every axis."""
