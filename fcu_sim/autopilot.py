@@ -18,8 +18,8 @@ import numpy as np
 from fcu_sim import kernels
 from fcu_sim.commander import AttitudeSetpoint, Commander, Estimate
 from fcu_sim.control.allocation import QuadXAllocator
-from fcu_sim.control.attitude import AttitudeControl, thrust_to_attitude
-from fcu_sim.control.filters import LowPass1p, derivative_lp1p
+from fcu_sim.control.attitude import AttitudeControl, thrust_to_attitude_t
+from fcu_sim.control.filters import LowPass1p, derivative_lp1p_update
 from fcu_sim.control.position import PositionControl, TrajectorySetpoint
 from fcu_sim.control.rate import RateControl
 from fcu_sim.estimator import Estimator
@@ -80,8 +80,9 @@ class Autopilot:
         self.estimator.predict_position(t, dt)
         est = self.estimate()
         vel = est.velocity
-        vel_dot = derivative_lp1p(vel, self._prev_vel, self.vel_dot_lpf.alpha,
-                                  self.vel_dot_lpf.state, dt)
+        lpf = self.vel_dot_lpf
+        derivative_lp1p_update(vel, self._prev_vel, lpf.alpha, lpf.state, dt)
+        vel_dot = lpf.state[:3]  # the filter output (nothing else writes it this tick)
         sp = self.commander.update(t, est, self.thrust_sp)
         self.active_setpoint = sp
         self._body_rate_sp = None
@@ -102,12 +103,13 @@ class Autopilot:
         tilt = None
         if self.commander.nav_state == NavState.AUTO_LAND:
             tilt = math.radians(self.params["MPC_TILTMAX_LND"])
-        thr, ok = self.position_control.update(sp, est.position, vel, vel_dot, dt, tilt)
+        thr, ok = self.position_control.step(sp, est.position, vel, vel_dot, dt, tilt)
         if not ok:
             self._go_idle()
             return
         yaw_sp = sp.yaw if math.isfinite(sp.yaw) else est.yaw
-        self.q_sp, self.thrust_sp = thrust_to_attitude(thr, yaw_sp)
+        q_d, self.thrust_sp = thrust_to_attitude_t(thr[0], thr[1], thr[2], yaw_sp)
+        self.q_sp = np.array(q_d)
         self._yawspeed_ff = sp.yawspeed
         if not math.isfinite(sp.yaw) and not math.isfinite(sp.yawspeed):
             self._yawspeed_ff = math.nan

@@ -61,9 +61,7 @@ class PositionControl:
         self.params = params
         self._version = -1
         self.vel_int = np.zeros(3)
-        self.vel_sp = np.zeros(3)
-        self.acc_sp = np.zeros(3)
-        self.thr_sp = np.zeros(3)
+        self._vel_sp = self._acc_sp = self._thr_sp = (0.0, 0.0, 0.0)
         self._reload()
 
     def _reload(self) -> None:
@@ -88,35 +86,43 @@ class PositionControl:
     def reset_integral(self) -> None:
         self.vel_int[:] = 0.0
 
-    def update(
-        self,
-        sp: TrajectorySetpoint,
-        pos: np.ndarray,
-        vel: np.ndarray,
-        vel_dot: np.ndarray,
-        dt: float,
-        tilt_max: float | None = None,
-    ) -> tuple[np.ndarray, bool]:
+    def update(self, sp: TrajectorySetpoint, pos: np.ndarray, vel: np.ndarray,
+               vel_dot: np.ndarray, dt: float, tilt_max: float | None = None
+               ) -> tuple[np.ndarray, bool]:
+        """One control step: the NED thrust vector and whether it is finite (usable)."""
+        thr, ok = self.step(sp, pos, vel, vel_dot, dt, tilt_max)
+        return np.array(thr), ok
+
+    def step(self, sp: TrajectorySetpoint, pos: np.ndarray, vel: np.ndarray,
+             vel_dot: np.ndarray, dt: float, tilt_max: float | None = None
+             ) -> tuple[tuple[float, float, float], bool]:
+        """:meth:`update` with the thrust vector as three floats (the autopilot's tick: no
+        array crosses from compiled code)."""
         if self._version != self.params.version:
             self._reload()
         dt = min(max(dt, 0.002), 0.04)  # PX4 clamps dt to 2-40 ms
         limits = self._limits
         limits[7] = self.tilt_max if tilt_max is None else tilt_max
-        thr_sp, self.vel_sp, self.acc_sp, ok = position_control_checked(
+        thr, self._vel_sp, self._acc_sp = position_control_step(
             sp.position, sp.velocity, sp.acceleration, pos, vel, vel_dot, dt,
             self.Kp, self.Kv, self.Ki, self.Kd, limits, self.vel_int)
-        self.thr_sp = thr_sp
-        return thr_sp, ok
+        self._thr_sp = thr
+        return thr, math.isfinite(thr[0]) and math.isfinite(thr[1]) and math.isfinite(thr[2])
 
+    @property
+    def thr_sp(self) -> np.ndarray:
+        """The last thrust vector (NED, normalised)."""
+        return np.array(self._thr_sp)
 
-@njit(cache=True)
-def position_control_checked(p_sp, v_sp_ff, a_sp_ff, pos, vel, vel_dot, dt, Kp, Kv, Ki, Kd,
-                             limits, vel_int):
-    """:func:`position_control_step` as arrays ``(thr_sp, vel_sp, acc_sp)`` and whether its
-    thrust vector is finite (the Python face)."""
-    thr_sp, vel_sp, acc_sp = position_control_step(p_sp, v_sp_ff, a_sp_ff, pos, vel, vel_dot, dt,
-                                                   Kp, Kv, Ki, Kd, limits, vel_int)
-    return np.array(thr_sp), np.array(vel_sp), np.array(acc_sp), thrust_finite(thr_sp)
+    @property
+    def vel_sp(self) -> np.ndarray:
+        """The last velocity set-point (NaN on an axis without one)."""
+        return np.array(self._vel_sp)
+
+    @property
+    def acc_sp(self) -> np.ndarray:
+        """The last acceleration set-point."""
+        return np.array(self._acc_sp)
 
 
 @njit(cache=True)
