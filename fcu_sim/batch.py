@@ -35,10 +35,11 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from fcu_sim import kalman, kernels
+from fcu_sim import kernels
+from fcu_sim.batch_pack import from_blocks, member_state, sp_row, stack, to_blocks
 from fcu_sim.control.position import TrajectorySetpoint
-from fcu_sim.estimator import EV_HPOS, EV_VPOS, EV_YAW
 from fcu_sim.harness import Simulation
+from fcu_sim.physics.quadrotor import LANES
 from fcu_sim.physics.sensors import NOISE_BLOCK, PositionSensor
 from fcu_sim.vehicle import Vehicle, load_vehicle
 from learnfly.px4 import NavState, ParamError
@@ -53,85 +54,6 @@ _KERNEL_LOCK = threading.Lock()
 
 _STATE_GROUPS = ("body", "v_prev", "imu", "est", "rc", "att", "alloc", "cmd", "out", "kf",
                  "pc", "vision")
-
-
-def _sp_row(sp: TrajectorySetpoint) -> np.ndarray:
-    return np.concatenate([sp.position, sp.velocity, sp.acceleration, [sp.yaw, sp.yawspeed]])
-
-
-def _vision_lag(sensor: PositionSensor, vis_period: int, dt: float) -> int:
-    """Capture periods between a fix's capture and the poll that delivers it."""
-    lag = 0
-    while sensor.p.latency > lag * vis_period * dt + 1e-12:
-        lag += 1
-    return lag
-
-
-def _member_state(sim: Simulation, where: str) -> dict:
-    """The arrays of one member, as the kernels take them (copies)."""
-    ap, est, params = sim.autopilot, sim.autopilot.estimator, sim.params
-    bits = int(params["EKF2_EV_CTRL"])
-    if not bits & (EV_HPOS | EV_VPOS):
-        raise ValueError(f"{where}: EKF2_EV_CTRL = {bits}: the batch fuses vision positions "
-                         "only (set bit 1 or 2); GPS-aided vehicles need the full harness")
-    if sim._link:
-        raise ValueError(f"{where}: set-points still in the link; remove the stream and run "
-                         f"{sim.setpoint_delay:g} s before packing")
-    pcon = ap.position_control
-    if pcon._version != params.version:
-        pcon._reload()
-    outer_dt = 1.0 / ap.outer_hz
-    F, B = kalman.transition(outer_dt)
-    Q = kalman.process_noise(outer_dt, params["EKF2_ACC_NOISE"], 1e-3)
-    limits = pcon._limits.copy()
-    limits[7] = pcon.tilt_max
-    vis = sim.vision
-    lag = _vision_lag(vis, sim._vis_period, sim.dt)
-    if len(vis._queue) > lag:
-        raise ValueError(f"{where}: {len(vis._queue)} vision fixes in flight, more than "
-                         f"the latency allows ({lag})")
-    pend = np.zeros((lag, 4))
-    for j, (_, s) in enumerate(vis._queue):
-        pend[j, :3], pend[j, 3] = s.position, s.yaw
-    noise = np.zeros((PositionSensor.BLOCK, 4))
-    vidx = PositionSensor.BLOCK  # empty: the first poll draws a block
-    if len(vis._noise) == PositionSensor.BLOCK:
-        noise[:], vidx = vis._noise, vis._i
-    ev = np.array([bits & EV_HPOS, bits & EV_HPOS, bits & EV_VPOS, bits & EV_YAW,
-                   params["EKF2_EVP_NOISE"] ** 2, vis.p.position_std, vis.p.yaw_std], float)
-    ev[:4] = ev[:4] != 0
-    b, imu = sim.body, sim.imu
-    est_t, rc, att, alloc, cmd, out = ap.kernel_args()
-    return {
-        "body": (b.x, sim._omega_ref, b.params.kernel_params, b.f_ext, b.tau_ext, b.wind),
-        "v_prev": sim._v_prev_imu,
-        "imu": (imu.noise, imu.index, imu.gains, imu.gyro_bias, imu.accel_bias),
-        "est": est_t, "rc": rc, "att": att, "alloc": alloc, "cmd": cmd, "out": out,
-        "kf": (est.x, est.P, F, B, Q),
-        "pc": (ap._prev_vel, np.array([ap.vel_dot_lpf.alpha]), ap.vel_dot_lpf.state,
-               np.array([pcon.Kp, pcon.Kv, pcon.Ki, pcon.Kd]), limits, pcon.vel_int),
-        "vision": (noise, np.array([vidx], dtype=np.int64), pend,
-                   np.array([len(vis._queue)], dtype=np.int64), ev,
-                   np.array([float(est.status.yaw_aligned)])),
-    }
-
-
-def _stack(members: list[dict], group: str, index: int | None = None) -> np.ndarray:
-    arrays = [m[group] if index is None else m[group][index] for m in members]
-    shapes = {np.shape(a) for a in arrays}
-    if len(shapes) > 1:
-        name = group if index is None else f"{group}[{index}]"
-        raise ValueError(f"Batch: the members' {name} arrays differ in shape {sorted(shapes)}: "
-                         "a batch holds one airframe type and one set of loop rates")
-    out = np.ascontiguousarray(np.stack([np.asarray(a) for a in arrays]))
-    if out.dtype.kind == "f":
-        bad = ~np.isfinite(out.reshape(len(arrays), -1)).all(axis=1)
-        # NaN is meaningful in a few state slots (yaw feed-forward "not set")
-        if group not in ("cmd",) and bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            name = group if index is None else f"{group}[{index}]"
-            raise ValueError(f"Batch: member {k}: {name} has non-finite values")
-    return out
 
 
 @dataclass
@@ -158,7 +80,7 @@ class Batch:
                                  "one set of rates")
             if sim.tick != first.tick:
                 raise ValueError(f"{where}: at tick {sim.tick}, member 0 at {first.tick}")
-            members.append(_member_state(sim, where))
+            members.append(member_state(sim, where))
         self.n = len(sims)
         self.dt = first.dt
         self.tick = first.tick
@@ -171,14 +93,17 @@ class Batch:
         groups = {}
         for g in _STATE_GROUPS:
             if isinstance(members[0][g], tuple):
-                groups[g] = tuple(_stack(members, g, i) for i in range(len(members[0][g])))
+                groups[g] = tuple(stack(members, g, i) for i in range(len(members[0][g])))
             else:
-                groups[g] = _stack(members, g)
+                groups[g] = stack(members, g)
+        # the body (state, rotor reference, parameters, wrenches, wind) in blocks of LANES
+        # members, member innermost, for the vectorised RK4 (fcu_sim.batch_pack.to_blocks)
+        groups["body"] = tuple(to_blocks(a) for a in groups["body"])
+        self.n_blocks = groups["body"][0].shape[0]
         self._g = groups
         self.gravity = np.array([s.vehicle.body.gravity for s in sims])
         self.omega_max = np.array([s.vehicle.body.omega_max for s in sims])
         self.on_ground = np.array([[int(s.body.on_ground)] for s in sims], dtype=np.int64)
-        self._done = np.full((self.n, 1), -1, dtype=np.int64)
         self._refill = _Refill([s.imu.rng for s in sims], [s.vision.rng for s in sims])
         self.sp0 = np.array([self._initial_sp(s) for s in sims])
         self.stream = np.zeros((self.n, 0, kernels.SP_COLS))
@@ -190,8 +115,8 @@ class Batch:
     def _initial_sp(sim: Simulation) -> np.ndarray:
         sp = sim.commander.offboard_sp
         if sim.commander.nav_state == NavState.OFFBOARD and isinstance(sp, TrajectorySetpoint):
-            return _sp_row(sp)
-        return _sp_row(TrajectorySetpoint.hold(sim.estimate.position, sim.estimate.yaw))
+            return sp_row(sp)
+        return sp_row(TrajectorySetpoint.hold(sim.estimate.position, sim.estimate.yaw))
 
     # ---- construction ---------------------------------------------------------------
     @classmethod
@@ -249,7 +174,7 @@ class Batch:
         cmd[:, kernels.CMD_YAWSPEED_FF] = np.nan
         cmd[:, kernels.CMD_THRUST] = [v.hover_thrust for v in vehicles]
         for k in range(n):
-            batch.sp0[k] = _sp_row(TrajectorySetpoint.hold(pos[k], 0.0))
+            batch.sp0[k] = sp_row(TrajectorySetpoint.hold(pos[k], 0.0))
         return batch
 
     # ---- set-points -----------------------------------------------------------------
@@ -304,9 +229,9 @@ class Batch:
         ``threads`` caps the numba threads (default: all cores, at most one per member)."""
         if not (math.isfinite(seconds) and seconds >= 0):
             raise ValueError(f"Batch.run: seconds = {seconds}, must be >= 0")
-        # no more threads than members: a lone member runs faster on one
+        # no more threads than blocks of members (one thread flies a block)
         cap = numba.config.NUMBA_NUM_THREADS if threads is None else int(threads)
-        numba.set_num_threads(max(1, min(cap, self.n, numba.config.NUMBA_NUM_THREADS)))
+        numba.set_num_threads(max(1, min(cap, self.n_blocks, numba.config.NUMBA_NUM_THREADS)))
         end = self.tick + round(seconds / self.dt)
         if record_every is None:
             self._run_to(end)
@@ -317,28 +242,29 @@ class Batch:
         rec = []
         while self.tick < end:
             self._run_to(min(end, self.tick + step))
-            rec.append(self._g["body"][0].copy())
+            rec.append(self.x)
         return np.stack(rec, axis=1) if rec else np.zeros((self.n, 0, 17))
 
     def _run_to(self, end: int) -> None:
         g = self._g
-        ticks = np.full(self.n, self.tick, dtype=np.int64)
+        ticks = np.full(self.n_blocks, self.tick, dtype=np.int64)
         status = np.zeros(self.n, dtype=np.int64)
-        active = np.ones(self.n, dtype=np.bool_)
+        active = np.ones(self.n_blocks, dtype=np.bool_)
         while active.any():
             with _KERNEL_LOCK:
-                kernels.fly_batch(ticks, end, self._done, self.on_ground, status, self.periods,
-                                  self.dt, self.gravity, self.omega_max, g["body"], g["v_prev"],
+                kernels.fly_batch(ticks, end, self.on_ground, status, self.periods, self.dt,
+                                  self.gravity, self.omega_max, g["body"], g["v_prev"],
                                   g["imu"], g["est"], g["rc"], g["att"], g["alloc"], g["cmd"],
                                   g["out"], g["kf"], g["pc"], g["vision"], self.stream, self.sp0,
                                   self.sp_timing, active)
-            for k in np.flatnonzero(active & (status == kernels.STATUS_IMU_REFILL)):
+            stopped = np.repeat(active, LANES)[:self.n]
+            for k in np.flatnonzero(stopped & (status == kernels.STATUS_IMU_REFILL)):
                 noise, index = g["imu"][0][k], g["imu"][1][k]
                 rng = self._refill.imu_rng[k]
                 for s in (2, 3, 0, 1):  # Imu.refill's order
                     noise[s] = rng.standard_normal((NOISE_BLOCK, 3))
                 index[0] = 0
-            for k in np.flatnonzero(active & (status == kernels.STATUS_VISION_REFILL)):
+            for k in np.flatnonzero(stopped & (status == kernels.STATUS_VISION_REFILL)):
                 g["vision"][0][k] = self._refill.vision_rng[k].standard_normal(
                     (PositionSensor.BLOCK, 4))
                 g["vision"][1][k, 0] = 0
@@ -348,8 +274,11 @@ class Batch:
     # ---- state ----------------------------------------------------------------------
     @property
     def x(self) -> np.ndarray:
-        """True states (N, 17): position, velocity, quaternion, rates, rotor speeds."""
-        return self._g["body"][0]
+        """True states (N, 17): position, velocity, quaternion, rates, rotor speeds (a
+        read-only copy: the body is stored in blocks of LANES members, member innermost)."""
+        x = from_blocks(self._g["body"][0], self.n)
+        x.flags.writeable = False
+        return x
 
     @property
     def estimate_position(self) -> np.ndarray:

@@ -34,7 +34,7 @@ from fcu_sim.control.filters import derivative_lp1p_update, lp2p_apply
 from fcu_sim.control.position import position_control_step, thrust_finite
 from fcu_sim.control.rate import rate_update
 from fcu_sim.estimator import attitude_predict, position_fuse_t, position_predict, yaw_pull
-from fcu_sim.physics.quadrotor import rk4_inplace
+from fcu_sim.physics.quadrotor import LANES, rk4_inplace, rk4_lanes
 from fcu_sim.physics.rotation import quat_to_dcm_t, quat_to_euler
 from fcu_sim.physics.sensors import imu_sample
 
@@ -82,43 +82,54 @@ def inner_step_into(gyro, accel, dt, est, rc, att, alloc, cmd, out, scratch):
 
 
 @njit(cache=True)
+def inner_tick(x, v_prev, dt_imu, gravity, omega_max, omega_ref, imu, est, rc, att, alloc,
+               cmd, out, work):
+    """One rate-loop tick on the true state ``x``: an IMU sample (Δv/Δt specific force, bias
+    walks, white noise), :func:`inner_step_into`, the motor reference ``omega_ref``.
+
+    ``work`` (6, 4) is the scratch; the caller checks the IMU noise block is not spent."""
+    noise, index, gains, gyro_bias, accel_bias = imu
+    f, w, gyro, accel = work[0, :3], work[1, :3], work[2, :3], work[3, :3]
+    # specific force as an IMU integrates it: Δv/Δt − g, in FRD
+    a0 = (x[3] - v_prev[0]) / dt_imu
+    a1 = (x[4] - v_prev[1]) / dt_imu
+    a2 = (x[5] - v_prev[2]) / dt_imu - gravity
+    for i in range(3):
+        v_prev[i] = x[3 + i]
+        w[i] = x[10 + i]
+    R = quat_to_dcm_t(x[6:10])
+    for i in range(3):
+        f[i] = R[0][i] * a0 + R[1][i] * a1 + R[2][i] * a2
+    imu_sample(noise, index, gains, gyro_bias, accel_bias, w, f, gyro, accel)
+    inner_step_into(gyro, accel, dt_imu, est, rc, att, alloc, cmd, out, work[4:6])
+    motors = out[0]
+    for i in range(4):
+        omega_ref[i] = motors[i] * omega_max
+
+
+@njit(cache=True)
 def advance(tick, end, inner_period, dt, body, v_prev, gravity, omega_max, imu, est, rc, att,
             alloc, cmd, out):
-    """Advance from ``tick`` to ``end``: at every ``inner_period``-th tick an IMU sample
-    (Δv/Δt specific force, bias walks, white noise) and :func:`inner_step`, then one RK4
-    step at every tick with the motor reference held.
+    """Advance from ``tick`` to ``end``: at every ``inner_period``-th tick
+    :func:`inner_tick` (IMU sample, :func:`inner_step`), then one RK4 step at every tick
+    with the motor reference held.
 
     ``body = (x, omega_ref, kernel_params, f_ext, tau_ext, wind)`` is updated in place.
     Returns ``(tick reached, on_ground)`` with ``on_ground`` -1 if no step was taken; the
-    stretch stops early (tick < end) when the IMU noise blocks need refilling. One
-    allocation per call (the work space), none per tick.
+    stretch stops early (tick < end) when the IMU noise blocks need refilling. Two
+    allocations per call (the work spaces), none per tick.
     """
     x, omega_ref, prm, f_ext, tau_ext, wind = body
-    noise, index, gains, gyro_bias, accel_bias = imu
-    motors = out[0]
+    noise, index = imu[0], imu[1]
     on_ground = -1
     dt_imu = inner_period * dt
-    work = np.empty((11, max(x.shape[0], 4)))
-    rk4_work, inner_work = work[:5], work[5:7]
-    f, w, gyro, accel = work[7, :3], work[8, :3], work[9, :3], work[10, :3]
+    rk4_work, tick_work = np.empty((5, x.shape[0])), np.empty((6, 4))
     while tick < end:
         if tick % inner_period == 0:
             if index[0] >= noise.shape[1]:
                 break
-            # specific force as an IMU integrates it: Δv/Δt − g, in FRD
-            a0 = (x[3] - v_prev[0]) / dt_imu
-            a1 = (x[4] - v_prev[1]) / dt_imu
-            a2 = (x[5] - v_prev[2]) / dt_imu - gravity
-            for i in range(3):
-                v_prev[i] = x[3 + i]
-                w[i] = x[10 + i]
-            R = quat_to_dcm_t(x[6:10])
-            for i in range(3):
-                f[i] = R[0][i] * a0 + R[1][i] * a1 + R[2][i] * a2
-            imu_sample(noise, index, gains, gyro_bias, accel_bias, w, f, gyro, accel)
-            inner_step_into(gyro, accel, dt_imu, est, rc, att, alloc, cmd, out, inner_work)
-            for i in range(4):
-                omega_ref[i] = motors[i] * omega_max
+            inner_tick(x, v_prev, dt_imu, gravity, omega_max, omega_ref, imu, est, rc, att,
+                       alloc, cmd, out, tick_work)
         og = rk4_inplace(x, omega_ref, prm, f_ext, tau_ext, wind, dt, rk4_work)
         on_ground = 1 if og else 0
         tick += 1
@@ -215,72 +226,91 @@ def position_step(sp, outer_dt, est, kf, pc, att, rc, cmd):
 
 
 @njit(cache=True)
-def fly(tick, end, done, on_ground, periods, dt, gravity, omega_max, body, v_prev, imu, est,
-        rc, att, alloc, cmd, out, kf, pc, vision, stream, sp0, sp_timing):
-    """One batch member from ``tick`` to ``end``: at each tick the Python face's events
-    (vision poll and fusion at the capture ticks, then the position loop at the outer
-    ticks with the set-point delivered last), then :func:`advance` up to the next event.
+def _refill_due(k, vis, inner, imu, vision, status):
+    """Set ``status[k]`` for this tick: a vision or IMU noise block to refill first, or
+    done; returns True when the member must stop."""
+    if vis and vision[1][k][0] >= vision[0][k].shape[0]:
+        status[k] = STATUS_VISION_REFILL
+        return True
+    if inner and imu[1][k][0] >= imu[0][k].shape[1]:
+        status[k] = STATUS_IMU_REFILL
+        return True
+    status[k] = STATUS_DONE
+    return False
 
-    ``periods = (inner, outer, vision)`` in ticks; ``vision = (noise (256, 4), index,
-    pending (d, 4), n_pending, ev (7), yaw_aligned)``; ``stream`` (M, SP_COLS) holds the
-    set-points sent every ``sp_timing[1]`` ticks from tick ``sp_timing[0]`` and delivered
-    ``sp_timing[2]`` ticks later (``sp0`` before the first). ``done[0]`` is the tick whose
-    events already ran. Returns ``(tick, status)`` with a ``STATUS_*``: done, or stopped
-    for a noise refill."""
+
+@njit(cache=True)
+def fly_block(b, k0, k1, tick, end, on_ground, status, periods, dt, gravity, omega_max, body,
+              v_prev, imu, est, rc, att, alloc, cmd, out, kf, pc, vision, stream, sp0,
+              sp_timing):
+    """Members ``k0 .. k1 - 1`` (lanes 0.. of body block ``b``) from ``tick`` to ``end``,
+    tick by tick: each member's events with the Python face's functions (vision poll and
+    fusion at the capture ticks, the position loop at the outer ticks with the set-point
+    delivered last, :func:`inner_tick` at the rate-loop ticks), then one RK4 step of the
+    whole block (:func:`rk4_lanes`, vectorised across the members).
+
+    The block stops before a tick where a member needs a noise block (its ``status``
+    says which, the others' ``STATUS_DONE``). Returns the tick reached."""
     inner_p, outer_p, vis_p = periods[0], periods[1], periods[2]
-    vnoise, vidx, pend, npend, ev, yaw_aligned = vision
-    q_est = est[0]
-    x_kf, P = kf[0], kf[1]
-    xb = body[0]
     sp_start, sp_period, sp_delay = sp_timing[0], sp_timing[1], sp_timing[2]
+    xb, refb, prmb, feb, teb, windb = (body[0][b], body[1][b], body[2][b], body[3][b],
+                                       body[4][b], body[5][b])
+    n = k1 - k0
+    rk4_work, tick_work = np.empty((5, xb.shape[0])), np.empty((6, 4))
+    og = np.full(n, -1, dtype=np.int64)
+    dt_imu = inner_p * dt
     while tick < end:
-        if done[0] != tick:
-            if tick % vis_p == 0:
-                if vidx[0] >= vnoise.shape[0]:
-                    return tick, STATUS_VISION_REFILL
-                vision_poll(xb, vnoise, vidx, pend, npend, ev, q_est, yaw_aligned, x_kf, P)
-            if tick % outer_p == 0:
-                since = tick - sp_start - sp_delay
-                if since >= 0 and stream.shape[0] > 0:
-                    sp = stream[min(since // sp_period, stream.shape[0] - 1)]
-                else:
-                    sp = sp0
-                position_step(sp, outer_p * dt, est, kf, pc, att, rc, cmd)
-            done[0] = tick
-        nxt = min(end, (tick // vis_p + 1) * vis_p, (tick // outer_p + 1) * outer_p)
-        reached, og = advance(tick, nxt, inner_p, dt, body, v_prev, gravity, omega_max, imu,
-                              est, rc, att, alloc, cmd, out)
-        if og >= 0:
-            on_ground[0] = og
-        tick = reached
-        if reached < nxt:
-            return tick, STATUS_IMU_REFILL
-    return tick, STATUS_DONE
+        vis, outer, inner = tick % vis_p == 0, tick % outer_p == 0, tick % inner_p == 0
+        stop = False
+        for k in range(k0, k1):
+            stop |= _refill_due(k, vis, inner, imu, vision, status)
+        if stop:
+            break
+        if vis or outer or inner:
+            for k in range(k0, k1):
+                x = xb[k - k0::LANES]  # the member's state (17,), a view of its lane
+                es = (est[0][k], est[1][k], est[2][k], est[3][k], est[4][k])
+                if vis:
+                    vision_poll(x, vision[0][k], vision[1][k], vision[2][k], vision[3][k],
+                                vision[4][k], es[0], vision[5][k], kf[0][k], kf[1][k])
+                r = (rc[0][k], rc[1][k], rc[2][k], rc[3][k], rc[4][k], rc[5][k], rc[6][k])
+                a = (att[0][k], att[1][k], att[2][k], att[3][k])
+                if outer:
+                    since = tick - sp_start - sp_delay
+                    sp = sp0[k]
+                    if since >= 0 and stream.shape[1] > 0:
+                        sp = stream[k][min(since // sp_period, stream.shape[1] - 1)]
+                    f = (kf[0][k], kf[1][k], kf[2][k], kf[3][k], kf[4][k])
+                    p = (pc[0][k], pc[1][k], pc[2][k], pc[3][k], pc[4][k], pc[5][k])
+                    position_step(sp, outer_p * dt, es, f, p, a, r, cmd[k])
+                if inner:
+                    im = (imu[0][k], imu[1][k], imu[2][k], imu[3][k], imu[4][k])
+                    al = (alloc[0][k], alloc[1][k], alloc[2][k])
+                    o = (out[0][k], out[1][k])
+                    inner_tick(x, v_prev[k], dt_imu, gravity[k], omega_max[k],
+                               refb[k - k0::LANES], im, es, r, a, al, cmd[k], o, tick_work)
+        rk4_lanes(xb, refb, prmb, feb, teb, windb, dt, rk4_work, og)
+        tick += 1
+    if og[0] >= 0:
+        for k in range(k0, k1):
+            on_ground[k, 0] = og[k - k0]
+    return tick
 
 
 @njit(parallel=True, cache=True)
-def fly_batch(ticks, end, done, on_ground, status, periods, dt, gravity, omega_max, body,
-              v_prev, imu, est, rc, att, alloc, cmd, out, kf, pc, vision, stream, sp0,
-              sp_timing, active):
-    """:func:`fly` for every member ``k`` with ``active[k]``, in parallel over the cores
-    (numba ``prange``); every array has the member as its first axis (structure of
-    arrays), ``gravity`` and ``omega_max`` too. Updates ``ticks`` and ``status``."""
-    for k in prange(ticks.shape[0]):
-        if not active[k]:
+def fly_batch(ticks, end, on_ground, status, periods, dt, gravity, omega_max, body, v_prev,
+              imu, est, rc, att, alloc, cmd, out, kf, pc, vision, stream, sp0, sp_timing,
+              active):
+    """:func:`fly_block` for every body block ``b`` with ``active[b]``, in parallel over
+    the cores (numba ``prange``). The body arrays are blocks of :data:`LANES` members,
+    member innermost (``body[0]`` (B, 17 LANES), ...); every other array has the member as
+    its first axis, ``gravity`` and ``omega_max`` too. Updates ``ticks`` (per block) and
+    ``status`` (per member)."""
+    n = gravity.shape[0]
+    for b in prange(ticks.shape[0]):
+        if not active[b]:
             continue
-        b = (body[0][k], body[1][k], body[2][k], body[3][k], body[4][k], body[5][k])
-        im = (imu[0][k], imu[1][k], imu[2][k], imu[3][k], imu[4][k])
-        es = (est[0][k], est[1][k], est[2][k], est[3][k], est[4][k])
-        r = (rc[0][k], rc[1][k], rc[2][k], rc[3][k], rc[4][k], rc[5][k], rc[6][k])
-        a = (att[0][k], att[1][k], att[2][k], att[3][k])
-        al = (alloc[0][k], alloc[1][k], alloc[2][k])
-        o = (out[0][k], out[1][k])
-        f = (kf[0][k], kf[1][k], kf[2][k], kf[3][k], kf[4][k])
-        p = (pc[0][k], pc[1][k], pc[2][k], pc[3][k], pc[4][k], pc[5][k])
-        v = (vision[0][k], vision[1][k], vision[2][k], vision[3][k], vision[4][k],
-             vision[5][k])
-        t, s = fly(ticks[k], end, done[k], on_ground[k], periods, dt, gravity[k],
-                   omega_max[k], b, v_prev[k], im, es, r, a, al, cmd[k], o, f, p, v,
-                   stream[k], sp0[k], sp_timing)
-        ticks[k] = t
-        status[k] = s
+        k0 = b * LANES
+        ticks[b] = fly_block(b, k0, min(n, k0 + LANES), ticks[b], end, on_ground, status,
+                             periods, dt, gravity, omega_max, body, v_prev, imu, est, rc, att,
+                             alloc, cmd, out, kf, pc, vision, stream, sp0, sp_timing)
