@@ -28,6 +28,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from fcu_sim.borrow import borrow
 from fcu_sim.control.allocation import allocate_into, thrust_curve_inverse_into
 from fcu_sim.control.attitude import attitude_rate_setpoint_into, thrust_to_attitude_t
 from fcu_sim.control.filters import derivative_lp1p_update, lp2p_apply
@@ -226,20 +227,6 @@ def position_step(sp, outer_dt, est, kf, pc, att, rc, cmd):
 
 
 @njit(cache=True)
-def _refill_due(k, vis, inner, imu, vision, status):
-    """Set ``status[k]`` for this tick: a vision or IMU noise block to refill first, or
-    done; returns True when the member must stop."""
-    if vis and vision[1][k][0] >= vision[0][k].shape[0]:
-        status[k] = STATUS_VISION_REFILL
-        return True
-    if inner and imu[1][k][0] >= imu[0][k].shape[1]:
-        status[k] = STATUS_IMU_REFILL
-        return True
-    status[k] = STATUS_DONE
-    return False
-
-
-@njit(cache=True)
 def fly_block(b, k0, k1, tick, end, on_ground, status, periods, dt, gravity, omega_max, body,
               v_prev, imu, est, rc, att, alloc, cmd, out, kf, pc, vision, stream, sp0,
               sp_timing):
@@ -258,17 +245,42 @@ def fly_block(b, k0, k1, tick, end, on_ground, status, periods, dt, gravity, ome
     n = k1 - k0
     rk4_work, tick_work = np.empty((5, xb.shape[0])), np.empty((6, 4))
     og = np.full(n, -1, dtype=np.int64)
+    # the members' views below are taken at every event tick: from borrowed arrays they
+    # cost no reference counting (fcu_sim.borrow); the arguments outlive this call
+    xv, refv, tick_work = borrow(xb), borrow(refb), borrow(tick_work)
+    v_prev, cmd, stream, sp0 = borrow(v_prev), borrow(cmd), borrow(stream), borrow(sp0)
+    imu = (borrow(imu[0]), borrow(imu[1]), borrow(imu[2]), borrow(imu[3]), borrow(imu[4]))
+    est = (borrow(est[0]), borrow(est[1]), borrow(est[2]), borrow(est[3]), borrow(est[4]))
+    rc = (borrow(rc[0]), borrow(rc[1]), borrow(rc[2]), borrow(rc[3]), borrow(rc[4]),
+          borrow(rc[5]), borrow(rc[6]))
+    att = (borrow(att[0]), borrow(att[1]), borrow(att[2]), borrow(att[3]))
+    alloc = (borrow(alloc[0]), borrow(alloc[1]), borrow(alloc[2]))
+    out = (borrow(out[0]), borrow(out[1]))
+    kf = (borrow(kf[0]), borrow(kf[1]), borrow(kf[2]), borrow(kf[3]), borrow(kf[4]))
+    pc = (borrow(pc[0]), borrow(pc[1]), borrow(pc[2]), borrow(pc[3]), borrow(pc[4]),
+          borrow(pc[5]))
+    vision = (borrow(vision[0]), borrow(vision[1]), borrow(vision[2]), borrow(vision[3]),
+              borrow(vision[4]), borrow(vision[5]))
     dt_imu = inner_p * dt
+    vidx, vblock, iidx, iblock = vision[1], vision[0].shape[1], imu[1], imu[0].shape[2]
+    for k in range(k0, k1):
+        status[k] = STATUS_DONE
     while tick < end:
         vis, outer, inner = tick % vis_p == 0, tick % outer_p == 0, tick % inner_p == 0
-        stop = False
-        for k in range(k0, k1):
-            stop |= _refill_due(k, vis, inner, imu, vision, status)
-        if stop:
-            break
+        if vis or inner:  # a noise block to refill first: stop before this tick
+            stop = False
+            for k in range(k0, k1):
+                if vis and vidx[k, 0] >= vblock:
+                    status[k] = STATUS_VISION_REFILL
+                    stop = True
+                elif inner and iidx[k, 0] >= iblock:
+                    status[k] = STATUS_IMU_REFILL
+                    stop = True
+            if stop:
+                break
         if vis or outer or inner:
             for k in range(k0, k1):
-                x = xb[k - k0::LANES]  # the member's state (17,), a view of its lane
+                x = xv[k - k0::LANES]  # the member's state (17,), a view of its lane
                 es = (est[0][k], est[1][k], est[2][k], est[3][k], est[4][k])
                 if vis:
                     vision_poll(x, vision[0][k], vision[1][k], vision[2][k], vision[3][k],
@@ -288,7 +300,7 @@ def fly_block(b, k0, k1, tick, end, on_ground, status, periods, dt, gravity, ome
                     al = (alloc[0][k], alloc[1][k], alloc[2][k])
                     o = (out[0][k], out[1][k])
                     inner_tick(x, v_prev[k], dt_imu, gravity[k], omega_max[k],
-                               refb[k - k0::LANES], im, es, r, a, al, cmd[k], o, tick_work)
+                               refv[k - k0::LANES], im, es, r, a, al, cmd[k], o, tick_work)
         rk4_lanes(xb, refb, prmb, feb, teb, windb, dt, rk4_work, og)
         tick += 1
     if og[0] >= 0:
