@@ -69,26 +69,40 @@ def measure(n: int, budget: float, vehicle: str, threads: int | None) -> dict:
 
 
 def breakdown(vehicle: str, seconds: float = 5.0) -> dict:
-    """CPU microseconds per vehicle-second, one member, one thread: the RK4 physics alone,
-    :func:`kernels.advance` (IMU, rate loop, allocation, RK4), and the whole member
-    (:func:`kernels.fly`: plus vision fusion and the position loop)."""
+    """CPU microseconds per vehicle-second, one thread: the RK4 physics alone for one
+    member (:func:`rk4_inplace`) and per member of a block of LANES
+    (:func:`rk4_lanes`, vectorised across members), :func:`kernels.advance` (IMU, rate
+    loop, allocation, RK4) for one member, and the whole member (the batch of one)."""
     from numba import njit
 
     from fcu_sim import kernels
     from fcu_sim.batch import Batch
-    from fcu_sim.physics.quadrotor import rk4_inplace
+    from fcu_sim.batch_pack import from_blocks
+    from fcu_sim.physics.quadrotor import LANES, rk4_inplace, rk4_lanes
 
     @njit
     def physics_only(x, omega, prm, f, tau, wind, dt, work, n):
         for _ in range(n):
             rk4_inplace(x, omega, prm, f, tau, wind, dt, work)
 
-    b = Batch.hover(vehicle, seeds=[0])
-    b.set_stream(circles(1, 120.0), 0.05)
+    @njit
+    def physics_lanes(x, omega, prm, f, tau, wind, dt, work, og, n):
+        for _ in range(n):
+            rk4_lanes(x, omega, prm, f, tau, wind, dt, work, og)
+
+    b = Batch.hover(vehicle, seeds=range(LANES))
+    b.set_stream(circles(LANES, 120.0), 0.05)
     b.run(0.5, threads=1)
     g, k = b._g, 0
     ticks = round(seconds / b.dt)
-    body = tuple(a[k] for a in g["body"])
+    block = tuple(a[0].copy() for a in g["body"])
+    og = np.zeros(LANES, dtype=np.int64)
+    lanes_work = np.empty((5, block[0].size))
+    physics_lanes(*block, b.dt, lanes_work, og, 10)
+    c0 = time.process_time()
+    physics_lanes(*block, b.dt, lanes_work, og, ticks)
+    rk4_lanes_t = (time.process_time() - c0) / LANES
+    body = tuple(from_blocks(a, b.n)[k] for a in g["body"])
     x = body[0].copy()
     work = np.empty((5, x.size))
     physics_only(x, *body[1:], b.dt, work, 10)
@@ -110,9 +124,10 @@ def breakdown(vehicle: str, seconds: float = 5.0) -> dict:
     b2.run(seconds, threads=1)
     full = time.process_time() - c0
     per = 1e6 / seconds
-    return {"rk4_us": round(rk4 * per, 1), "advance_us": round(adv * per, 1),
-            "full_member_us": round(full * per, 1),
-            "note": "CPU us per vehicle-second, one member, one thread"}
+    return {"rk4_us": round(rk4 * per, 1), "rk4_lanes_us": round(rk4_lanes_t * per, 1),
+            "advance_us": round(adv * per, 1), "full_member_us": round(full * per, 1),
+            "note": "CPU us per vehicle-second, one thread (rk4_lanes: per member of a "
+                    f"block of {LANES})"}
 
 
 def main() -> None:
@@ -148,7 +163,7 @@ def main() -> None:
     if not a.json_only:
         print(f"{a.vehicle}: physics {v.rates.physics_hz:g} Hz, inner {v.rates.inner_hz:g} Hz, "
               f"outer {v.rates.outer_hz:g} Hz, vision {v.vision.rate_hz:g} Hz; "
-              f"up to {out['numba_threads_max']} threads (one per member at most)")
+              f"up to {out['numba_threads_max']} threads (one per block of members at most)")
         print(f"{'N':>6} {'thr':>3} {'sim s':>6} {'wall s':>7} {'CPU s':>7} {'veh-s/wall-s':>13} "
               f"{'veh-s/CPU-s':>12} {'build s':>8} {'load':>5}")
         for r in rows:

@@ -10,12 +10,16 @@ set-point streams) flown together by the compiled kernels of the single-vehicle 
 
 Each member is built as a :class:`fcu_sim.harness.Simulation` (the readable face: the
 vehicle file, the ``ParamStore`` with its range checks, the filters, the seeded noise
-generators) and its state arrays are stacked with the member as first axis (structure of
-arrays). :func:`fcu_sim.kernels.fly_batch` then runs every member in parallel over the
-cores (numba ``prange``): IMU, attitude estimate, rate loop, allocation and RK4 at every
-physics tick (:func:`fcu_sim.kernels.advance`, the harness's own stretch), the vision fix
-and the position loop at their ticks (:func:`fcu_sim.kernels.fly`). Python runs only to
-refill the noise blocks (every 2,048 IMU samples, 256 vision fixes) and to record.
+generators) and its state arrays are stacked with the member as first axis, the body
+(true state, rotor reference, parameters, wrenches, wind) in blocks of
+:data:`~fcu_sim.physics.quadrotor.LANES` members stored member-innermost
+(:mod:`fcu_sim.batch_pack`). :func:`fcu_sim.kernels.fly_batch` runs the blocks in parallel
+over the cores (numba ``prange``), each block tick by tick (:func:`fcu_sim.kernels.fly_block`):
+every member's events with the harness's own functions (the vision fix, the position loop,
+the IMU sample and rate loop of :func:`fcu_sim.kernels.inner_tick`), then one RK4 step of
+the whole block vectorised across the members (:func:`fcu_sim.physics.quadrotor.rk4_lanes`,
+the same source as the single vehicle's RK4). Python runs only to refill the noise blocks
+(every 2,048 IMU samples, 256 vision fixes) and to record.
 
 What the batch omits against the full ``Simulation``: the commander (every member is armed
 and in OFFBOARD with position/velocity/acceleration set-points; no arming checks, modes,
@@ -65,7 +69,8 @@ class _Refill:
 class Batch:
     """N vehicles flown together (see the module docstring). Build it with
     :meth:`from_simulations` or :meth:`hover`; the state arrays (``x``, ``motors``, ...)
-    have the member as first axis and stay readable between :meth:`run` calls."""
+    have the member as first axis and stay readable between :meth:`run` calls (``x`` is a
+    read-only copy of the blocked body state)."""
 
     def __init__(self, sims: Sequence[Simulation]):
         if not sims:
@@ -226,7 +231,8 @@ class Batch:
             threads: int | None = None) -> np.ndarray | None:
         """Advance every member by ``seconds``; with ``record_every`` return the true
         states (N, S, 17) sampled after each ``record_every`` (a whole number of ticks).
-        ``threads`` caps the numba threads (default: all cores, at most one per member)."""
+        ``threads`` caps the numba threads (default: all cores, at most one per block of
+        LANES members)."""
         if not (math.isfinite(seconds) and seconds >= 0):
             raise ValueError(f"Batch.run: seconds = {seconds}, must be >= 0")
         # no more threads than blocks of members (one thread flies a block)

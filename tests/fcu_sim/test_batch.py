@@ -167,3 +167,28 @@ def test_chunks_in_a_process_pool_equal_the_local_map():
     for a, b in zip(local, pooled, strict=True):
         assert np.array_equal(a["states"], b["states"])
     assert not np.array_equal(local[0]["x"], local[1]["x"])  # another body, another flight
+
+
+def test_a_member_flies_the_same_in_any_block_and_lane():
+    """Two blocks of members (the body stored member-innermost, one block per thread):
+    the last member, alone in a batch of one, flies the same bits."""
+    from fcu_sim.physics.quadrotor import LANES
+
+    n = LANES + 2
+    pos = np.zeros((n, 3))
+    pos[:, 0], pos[:, 2] = np.arange(n) * 0.1, -2.0
+    kp = np.linspace(0.7, 1.3, n)
+    many = Batch.hover("antx", seeds=range(n), params={"MPC_XY_P": kp}, positions=pos)
+    one = Batch.hover("antx", seeds=[n - 1], params={"MPC_XY_P": kp[-1:]},
+                      positions=pos[-1:])
+    rows = np.zeros((n, 40, 3))
+    rows[:] = pos[:, None, :]
+    rows[:, :, 1] = np.linspace(0.0, 1.0, 40)
+    many.set_stream(rows, PERIOD)
+    one.set_stream(rows[-1:], PERIOD)
+    rec_many = many.run(2.0, record_every=0.1, threads=2)
+    rec_one = one.run(2.0, record_every=0.1)
+    assert np.array_equal(rec_many[-1], rec_one[0])
+    assert np.array_equal(many.motors[-1], one.motors[0])
+    assert np.abs(rec_one[0, -1, 1]) > 0.3  # it flew towards the stream's y
+    assert not np.array_equal(rec_many[0], rec_many[1])

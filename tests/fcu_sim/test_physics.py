@@ -116,3 +116,42 @@ def test_body_drag_and_external_wrench():
     quad.x[3] = 0.0
     _derivative(quad.x, np.zeros(4), body.kernel_params, quad.f_ext, quad.tau_ext, quad.wind, out)
     assert out[4] == pytest.approx(0.5 / body.mass, rel=1e-12)
+
+
+def test_rk4_lanes_steps_each_member_as_the_single_vehicle_bit_for_bit():
+    """The block driver (member innermost, vectorised) and the single vehicle run one
+    source: every lane equals rk4_inplace on that member, on the floor, on the rig, with
+    saturated and negative rotor references, in a partly filled block."""
+    from fcu_sim.batch_pack import from_blocks, to_blocks
+    from fcu_sim.physics.quadrotor import LANES, RIG_PITCH_X, rk4_inplace, rk4_lanes
+
+    rng = np.random.default_rng(7)
+    n = LANES - 3  # a partly filled block
+    bodies = [_body(mass=0.8 + 0.4 * rng.random()) for _ in range(n)]
+    bodies[2] = _body(rig=RIG_PITCH_X)
+    X = np.array([_state(z=-2.0, rotor=1000.0) for _ in range(n)])
+    X[:, 3:6] = 0.3 * rng.standard_normal((n, 3))
+    X[:, 10:13] = 0.5 * rng.standard_normal((n, 3))
+    q = 1.0 + 0.1 * rng.standard_normal((n, 4))
+    X[:, 6:10] = q / np.linalg.norm(q, axis=1)[:, None]
+    X[:, 13:17] *= 1.0 + 0.1 * rng.standard_normal((n, 4))
+    X[0, 2], X[1, 2] = 0.0, 1e-4  # on and just below the floor, rotors slow
+    X[:2, 13:17] = 100.0
+    ref = X[:, 13:17] * (1.0 + 0.05 * rng.standard_normal((n, 4)))
+    ref[3, 0], ref[4, 1] = 1e9, -5.0
+    prm = np.array([b.kernel_params for b in bodies])
+    f_ext, tau_ext = 0.2 * rng.standard_normal((n, 3)), 0.01 * rng.standard_normal((n, 3))
+    wind = rng.standard_normal((n, 3))
+    blocks = [to_blocks(a)[0] for a in (X, ref, prm, f_ext, tau_ext, wind)]
+    work, og = np.empty((5, blocks[0].size)), np.zeros(n, dtype=np.int64)
+    solo = X.copy()
+    ground = np.zeros(n, dtype=bool)
+    for _ in range(50):
+        rk4_lanes(*blocks, 1e-3, work, og)
+        for k in range(n):
+            ground[k] = rk4_inplace(solo[k], ref[k], prm[k], f_ext[k], tau_ext[k], wind[k],
+                                    1e-3, np.empty((5, N_STATE)))
+    assert np.array_equal(from_blocks(blocks[0][None], n), solo)  # bit for bit
+    assert np.array_equal(og.astype(bool), ground)
+    assert ground[0] and not ground[5]
+    assert np.abs(solo - X).max() > 1e-3  # the members moved
