@@ -5,6 +5,9 @@ One implementation of the cascade: :meth:`fcu_sim.autopilot.Autopilot.inner_upda
 :func:`inner_step` for one IMU sample, and the harness calls :func:`advance` for a stretch
 of physics ticks (the IMU samples at the rate-loop period, the attitude estimate, the gyro
 and D-term filters, the attitude P and rate PID, the allocation, the motor curve and RK4).
+The batch (:mod:`fcu_sim.batch`) runs the same rate-loop tick (:func:`inner_tick`) per
+member and the RK4 of :func:`fcu_sim.physics.quadrotor.rk4_lanes` per block of members
+(:func:`fly_batch`, :func:`fly_block`).
 The state lives in the Python objects' arrays (estimator, rate controller, filters,
 allocator, IMU, body), which the kernels update in place, so the objects stay the readable
 face; the parameters are read from the :class:`~learnfly.px4.ParamStore` before each
