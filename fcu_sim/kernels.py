@@ -304,8 +304,11 @@ def fly_block(b, k0, k1, tick, end, on_ground, status, periods, dt, gravity, ome
                     o = (out[0][k], out[1][k])
                     inner_tick(x, v_prev[k], dt_imu, gravity[k], omega_max[k],
                                refv[k - k0::LANES], im, es, r, a, al, cmd[k], o, tick_work)
-        rk4_lanes(xb, refb, prmb, feb, teb, windb, dt, rk4_work, og)
-        tick += 1
+        nxt = min(end, (tick // vis_p + 1) * vis_p, (tick // outer_p + 1) * outer_p,
+                  (tick // inner_p + 1) * inner_p)
+        while tick < nxt:  # no event before nxt
+            rk4_lanes(xb, refb, prmb, feb, teb, windb, dt, rk4_work, og)
+            tick += 1
     if og[0] >= 0:
         for k in range(k0, k1):
             on_ground[k, 0] = og[k - k0]

@@ -343,6 +343,12 @@ def rk4_lanes(x, omega_ref, prm, f_ext, tau_ext, wind, dt, work, on_ground):
     ``wind`` (3 LANES), ``work`` (5, 17 LANES); advances the first ``on_ground.shape[0]``
     (<= LANES) lanes and writes ``on_ground[j]`` (0 or 1)."""
     n = on_ground.shape[0]
+    if n == 1:  # a lone member: the scalar driver on lane 0 (the vector loops' checks cost)
+        x0, p0, f0 = x[::LANES], prm[::LANES], f_ext[::LANES]
+        _rk4_stages(x0, omega_ref[::LANES], p0, f0, tau_ext[::LANES], wind[::LANES], dt,
+                    work[:, :N_STATE], None)
+        on_ground[0] = 1 if _ground(x0, p0, f0, 0, None) else 0
+        return
     _rk4_stages(x, omega_ref, prm, f_ext, tau_ext, wind, dt, work, n)
     for j in range(n):
         on_ground[j] = 1 if _ground(x, prm, f_ext, j, n) else 0
