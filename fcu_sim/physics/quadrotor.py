@@ -25,8 +25,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit, types
-from numba.extending import overload
+from numba import njit
+
+from fcu_sim.physics.lanes import LANES, get, n_lanes, put
 
 N_STATE = 17
 # Indices into the parameter vector of the kernel (kept flat for numba).
@@ -95,70 +96,29 @@ class RigidBodyParams:
 
 
 # ---- one physics source, two drivers ---------------------------------------------------
-# The right-hand side, the RK4 stages and the ground are written once over (array, row,
-# lane): the single vehicle passes ``lanes=None`` and plain state vectors, the batch
-# ``lanes=LANES`` and blocks of LANES members stored member-innermost (row ``i`` of lane
-# ``j`` at ``i * LANES + j``), so that the loops over lanes vectorise across vehicles (the
-# row stride is a constant). Each lane computes exactly the scalar operations (no fastmath:
-# no FMA contraction; vector sqrt and division are IEEE-exact): both agree bit for bit.
-
-LANES = 32  # members per block
-
-
-def _nl(lanes):
-    """Lanes in a block: 1 for ``lanes=None``, else ``lanes`` (<= :data:`LANES`)."""
-
-
-def _get(a, i, j, lanes):
-    """Row ``i`` of lane ``j``."""
-
-
-def _put(a, i, j, lanes, v):
-    """Set row ``i`` of lane ``j`` to ``v``."""
-
-
-@overload(_nl)
-def _nl_impl(lanes):
-    if lanes is None or isinstance(lanes, types.NoneType):
-        return lambda lanes: 1
-    return lambda lanes: lanes  # a run-time count: LLVM vectorises, does not unroll
-
-
-@overload(_get)
-def _get_impl(a, i, j, lanes):
-    if lanes is None or isinstance(lanes, types.NoneType):
-        return lambda a, i, j, lanes: a[i]
-    return lambda a, i, j, lanes: a[i * LANES + j]
-
-
-@overload(_put)
-def _put_impl(a, i, j, lanes, v):
-    if lanes is None or isinstance(lanes, types.NoneType):
-        def put1(a, i, j, lanes, v):
-            a[i] = v
-        return put1
-
-    def put_lane(a, i, j, lanes, v):
-        a[i * LANES + j] = v
-    return put_lane
+# The right-hand side, the RK4 stages and the floor are written once over (array, row,
+# lane) with the accessors of fcu_sim.physics.lanes: the single vehicle passes
+# ``lanes=None`` and state vectors, the batch a block of LANES members, member innermost.
+# Each lane computes exactly the scalar operations (no fastmath: no FMA contraction;
+# vector sqrt and division are IEEE-exact), so both drivers agree bit for bit.
 
 
 @njit(cache=True)
 def _row3(a, i, j, lanes):
     """Rows ``i .. i + 2`` of lane ``j``."""
-    return _get(a, i, j, lanes), _get(a, i + 1, j, lanes), _get(a, i + 2, j, lanes)
+    return get(a, i, j, lanes), get(a, i + 1, j, lanes), get(a, i + 2, j, lanes)
 
 
 @njit(cache=True, error_model="numpy")
 def _rhs(x, omega_ref, prm, f_ext, tau_ext, wind, out, lanes):
     """``out = ẋ`` of every lane: eqs. (2.1)-(2.2) with rotors, motor lag and drag."""
-    for j in range(_nl(lanes)):
-        m = _get(prm, _P_MASS, j, lanes)
-        kf = _get(prm, _P_KF, j, lanes)
-        vx, vy, vz = _get(x, 3, j, lanes), _get(x, 4, j, lanes), _get(x, 5, j, lanes)
-        qw, qx = _get(x, 6, j, lanes), _get(x, 7, j, lanes)
-        qy, qz = _get(x, 8, j, lanes), _get(x, 9, j, lanes)
-        wx, wy, wz = _get(x, 10, j, lanes), _get(x, 11, j, lanes), _get(x, 12, j, lanes)
+    for j in range(n_lanes(lanes)):
+        m = get(prm, _P_MASS, j, lanes)
+        kf = get(prm, _P_KF, j, lanes)
+        vx, vy, vz = get(x, 3, j, lanes), get(x, 4, j, lanes), get(x, 5, j, lanes)
+        qw, qx = get(x, 6, j, lanes), get(x, 7, j, lanes)
+        qy, qz = get(x, 8, j, lanes), get(x, 9, j, lanes)
+        wx, wy, wz = get(x, 10, j, lanes), get(x, 11, j, lanes), get(x, 12, j, lanes)
         # R (body -> world)
         r00 = 1 - 2 * (qy * qy + qz * qz)
         r01 = 2 * (qx * qy - qw * qz)
@@ -170,9 +130,9 @@ def _rhs(x, omega_ref, prm, f_ext, tau_ext, wind, out, lanes):
         r21 = 2 * (qy * qz + qw * qx)
         r22 = 1 - 2 * (qx * qx + qy * qy)
         # air-relative velocity, in world and body
-        ax_ = vx - _get(wind, 0, j, lanes)
-        ay_ = vy - _get(wind, 1, j, lanes)
-        az_ = vz - _get(wind, 2, j, lanes)
+        ax_ = vx - get(wind, 0, j, lanes)
+        ay_ = vy - get(wind, 1, j, lanes)
+        az_ = vz - get(wind, 2, j, lanes)
         bvx = r00 * ax_ + r10 * ay_ + r20 * az_
         bvy = r01 * ax_ + r11 * ay_ + r21 * az_
         # rotors: thrust along -z_FRD, torque r x F and yaw reaction spin * k_m * F along +z
@@ -181,37 +141,37 @@ def _rhs(x, omega_ref, prm, f_ext, tau_ext, wind, out, lanes):
         ty = 0.0
         tz = 0.0
         omega_sum = 0.0
-        omax = _get(prm, _P_OMEGA_MAX, j, lanes)
-        tau_up, tau_dn = _get(prm, _P_TAU_UP, j, lanes), _get(prm, _P_TAU_DN, j, lanes)
-        km = _get(prm, _P_KM, j, lanes)
+        omax = get(prm, _P_OMEGA_MAX, j, lanes)
+        tau_up, tau_dn = get(prm, _P_TAU_UP, j, lanes), get(prm, _P_TAU_DN, j, lanes)
+        km = get(prm, _P_KM, j, lanes)
         for i in range(4):
-            om_i = _get(x, 13 + i, j, lanes)
+            om_i = get(x, 13 + i, j, lanes)
             om = 0.0 if om_i < 0.0 else om_i
             fi = kf * om * om
             thrust += fi
             omega_sum += om
             base = _P_ROTOR + 4 * i
-            rx, ry = _get(prm, base, j, lanes), _get(prm, base + 1, j, lanes)
+            rx, ry = get(prm, base, j, lanes), get(prm, base + 1, j, lanes)
             # r x (0, 0, -f) = (-ry f, rx f, 0)
             tx += -ry * fi
             ty += rx * fi
-            tz += _get(prm, base + 3, j, lanes) * km * fi
+            tz += get(prm, base + 3, j, lanes) * km * fi
             # motor lag, separate up / down time constants, saturated reference
-            ref = _get(omega_ref, i, j, lanes)
+            ref = get(omega_ref, i, j, lanes)
             ref = omax if ref > omax else ref
             ref = 0.0 if ref < 0.0 else ref
             tau = tau_up if ref > om_i else tau_dn
-            _put(out, 13 + i, j, lanes, (ref - om_i) / tau)
+            put(out, 13 + i, j, lanes, (ref - om_i) / tau)
         # rotor drag (body, horizontal) and body drag (world), eq. (2.2) f_e
-        krd = _get(prm, _P_KRD, j, lanes) * omega_sum
+        krd = get(prm, _P_KRD, j, lanes) * omega_sum
         fbx = -krd * bvx
         fby = -krd * bvy
         fbz = -thrust
         speed = np.sqrt(ax_ * ax_ + ay_ * ay_ + az_ * az_)
-        cd = _get(prm, _P_CD, j, lanes)
-        fx = r00 * fbx + r01 * fby + r02 * fbz - cd * speed * ax_ + _get(f_ext, 0, j, lanes)
-        fy = r10 * fbx + r11 * fby + r12 * fbz - cd * speed * ay_ + _get(f_ext, 1, j, lanes)
-        fz = r20 * fbx + r21 * fby + r22 * fbz - cd * speed * az_ + _get(f_ext, 2, j, lanes)
+        cd = get(prm, _P_CD, j, lanes)
+        fx = r00 * fbx + r01 * fby + r02 * fbz - cd * speed * ax_ + get(f_ext, 0, j, lanes)
+        fy = r10 * fbx + r11 * fby + r12 * fbz - cd * speed * ay_ + get(f_ext, 1, j, lanes)
+        fz = r20 * fbx + r21 * fby + r22 * fbz - cd * speed * az_ + get(f_ext, 2, j, lanes)
         # J ω_dot = -ω x Jω + τ_c + τ_e  eq. (2.1)
         J0, J1, J2 = _row3(prm, _P_J, j, lanes)
         J3, J4, J5 = _row3(prm, _P_J + 3, j, lanes)
@@ -219,28 +179,28 @@ def _rhs(x, omega_ref, prm, f_ext, tau_ext, wind, out, lanes):
         jw0 = J0 * wx + J1 * wy + J2 * wz
         jw1 = J3 * wx + J4 * wy + J5 * wz
         jw2 = J6 * wx + J7 * wy + J8 * wz
-        m0 = -(wy * jw2 - wz * jw1) + tx + _get(tau_ext, 0, j, lanes)
-        m1 = -(wz * jw0 - wx * jw2) + ty + _get(tau_ext, 1, j, lanes)
-        m2 = -(wx * jw1 - wy * jw0) + tz + _get(tau_ext, 2, j, lanes)
+        m0 = -(wy * jw2 - wz * jw1) + tx + get(tau_ext, 0, j, lanes)
+        m1 = -(wz * jw0 - wx * jw2) + ty + get(tau_ext, 1, j, lanes)
+        m2 = -(wx * jw1 - wy * jw0) + tz + get(tau_ext, 2, j, lanes)
         I0, I1, I2 = _row3(prm, _P_JINV, j, lanes)
         I3, I4, I5 = _row3(prm, _P_JINV + 3, j, lanes)
         I6, I7, I8 = _row3(prm, _P_JINV + 6, j, lanes)
         # eqs. (2.26)-(2.27), the rig: only pitch rotation and longitudinal motion
-        free = _get(prm, _P_RIG, j, lanes) != RIG_PITCH_X
-        _put(out, 0, j, lanes, vx)
-        _put(out, 1, j, lanes, vy if free else 0.0)
-        _put(out, 2, j, lanes, vz if free else 0.0)
-        _put(out, 3, j, lanes, fx / m)
-        _put(out, 4, j, lanes, fy / m if free else 0.0)
-        _put(out, 5, j, lanes, fz / m + _get(prm, _P_G, j, lanes) if free else 0.0)
+        free = get(prm, _P_RIG, j, lanes) != RIG_PITCH_X
+        put(out, 0, j, lanes, vx)
+        put(out, 1, j, lanes, vy if free else 0.0)
+        put(out, 2, j, lanes, vz if free else 0.0)
+        put(out, 3, j, lanes, fx / m)
+        put(out, 4, j, lanes, fy / m if free else 0.0)
+        put(out, 5, j, lanes, fz / m + get(prm, _P_G, j, lanes) if free else 0.0)
         # q_dot = 0.5 q ⊗ (0, ω)
-        _put(out, 6, j, lanes, 0.5 * (-qx * wx - qy * wy - qz * wz))
-        _put(out, 7, j, lanes, 0.5 * (qw * wx + qy * wz - qz * wy))
-        _put(out, 8, j, lanes, 0.5 * (qw * wy - qx * wz + qz * wx))
-        _put(out, 9, j, lanes, 0.5 * (qw * wz + qx * wy - qy * wx))
-        _put(out, 10, j, lanes, I0 * m0 + I1 * m1 + I2 * m2 if free else 0.0)
-        _put(out, 11, j, lanes, I3 * m0 + I4 * m1 + I5 * m2)
-        _put(out, 12, j, lanes, I6 * m0 + I7 * m1 + I8 * m2 if free else 0.0)
+        put(out, 6, j, lanes, 0.5 * (-qx * wx - qy * wy - qz * wz))
+        put(out, 7, j, lanes, 0.5 * (qw * wx + qy * wz - qz * wy))
+        put(out, 8, j, lanes, 0.5 * (qw * wy - qx * wz + qz * wx))
+        put(out, 9, j, lanes, 0.5 * (qw * wz + qx * wy - qy * wx))
+        put(out, 10, j, lanes, I0 * m0 + I1 * m1 + I2 * m2 if free else 0.0)
+        put(out, 11, j, lanes, I3 * m0 + I4 * m1 + I5 * m2)
+        put(out, 12, j, lanes, I6 * m0 + I7 * m1 + I8 * m2 if free else 0.0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -248,33 +208,33 @@ def _rk4_stages(x, omega_ref, prm, f_ext, tau_ext, wind, dt, work, lanes):
     """Classical RK4 of every lane in place, then renormalise q; ``work`` (5, 17 lanes)
     holds k1..k4 and the stage state."""
     k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    nl = _nl(lanes)
+    nl = n_lanes(lanes)
     _rhs(x, omega_ref, prm, f_ext, tau_ext, wind, k1, lanes)
     for i in range(N_STATE):
         for j in range(nl):
-            _put(tmp, i, j, lanes, _get(x, i, j, lanes) + 0.5 * dt * _get(k1, i, j, lanes))
+            put(tmp, i, j, lanes, get(x, i, j, lanes) + 0.5 * dt * get(k1, i, j, lanes))
     _rhs(tmp, omega_ref, prm, f_ext, tau_ext, wind, k2, lanes)
     for i in range(N_STATE):
         for j in range(nl):
-            _put(tmp, i, j, lanes, _get(x, i, j, lanes) + 0.5 * dt * _get(k2, i, j, lanes))
+            put(tmp, i, j, lanes, get(x, i, j, lanes) + 0.5 * dt * get(k2, i, j, lanes))
     _rhs(tmp, omega_ref, prm, f_ext, tau_ext, wind, k3, lanes)
     for i in range(N_STATE):
         for j in range(nl):
-            _put(tmp, i, j, lanes, _get(x, i, j, lanes) + dt * _get(k3, i, j, lanes))
+            put(tmp, i, j, lanes, get(x, i, j, lanes) + dt * get(k3, i, j, lanes))
     _rhs(tmp, omega_ref, prm, f_ext, tau_ext, wind, k4, lanes)
     for i in range(N_STATE):
         for j in range(nl):
-            _put(x, i, j, lanes, _get(x, i, j, lanes) + dt / 6.0 * (
-                _get(k1, i, j, lanes) + 2.0 * _get(k2, i, j, lanes)
-                + 2.0 * _get(k3, i, j, lanes) + _get(k4, i, j, lanes)))
+            put(x, i, j, lanes, get(x, i, j, lanes) + dt / 6.0 * (
+                get(k1, i, j, lanes) + 2.0 * get(k2, i, j, lanes)
+                + 2.0 * get(k3, i, j, lanes) + get(k4, i, j, lanes)))
     for j in range(nl):
-        q0, q1 = _get(x, 6, j, lanes), _get(x, 7, j, lanes)
-        q2, q3 = _get(x, 8, j, lanes), _get(x, 9, j, lanes)
+        q0, q1 = get(x, 6, j, lanes), get(x, 7, j, lanes)
+        q2, q3 = get(x, 8, j, lanes), get(x, 9, j, lanes)
         qn = np.sqrt(q0 ** 2 + q1 ** 2 + q2 ** 2 + q3 ** 2)
-        _put(x, 6, j, lanes, q0 / qn)
-        _put(x, 7, j, lanes, q1 / qn)
-        _put(x, 8, j, lanes, q2 / qn)
-        _put(x, 9, j, lanes, q3 / qn)
+        put(x, 6, j, lanes, q0 / qn)
+        put(x, 7, j, lanes, q1 / qn)
+        put(x, 8, j, lanes, q2 / qn)
+        put(x, 9, j, lanes, q3 / qn)
 
 
 @njit(cache=True)
@@ -286,27 +246,27 @@ def _ground(x, prm, f_ext, j, lanes):
     level on the floor with zero velocity and rates (its yaw is kept); as soon as the thrust
     lifts it, it leaves the floor with the free dynamics.
     """
-    if _get(prm, _P_RIG, j, lanes) == RIG_PITCH_X or _get(x, 2, j, lanes) < 0.0:
+    if get(prm, _P_RIG, j, lanes) == RIG_PITCH_X or get(x, 2, j, lanes) < 0.0:
         return False
-    kf = _get(prm, _P_KF, j, lanes)
+    kf = get(prm, _P_KF, j, lanes)
     thrust = 0.0
     for i in range(4):
-        om = max(_get(x, 13 + i, j, lanes), 0.0)
+        om = max(get(x, 13 + i, j, lanes), 0.0)
         thrust += kf * om * om
-    qw, qx = _get(x, 6, j, lanes), _get(x, 7, j, lanes)
-    qy, qz = _get(x, 8, j, lanes), _get(x, 9, j, lanes)
+    qw, qx = get(x, 6, j, lanes), get(x, 7, j, lanes)
+    qy, qz = get(x, 8, j, lanes), get(x, 9, j, lanes)
     r22 = 1 - 2 * (qx * qx + qy * qy)
-    up_force = thrust * r22 - _get(f_ext, 2, j, lanes)
-    weight = _get(prm, _P_MASS, j, lanes) * _get(prm, _P_G, j, lanes)
-    _put(x, 2, j, lanes, 0.0)
-    if up_force > weight and _get(x, 5, j, lanes) <= 0.0:
+    up_force = thrust * r22 - get(f_ext, 2, j, lanes)
+    weight = get(prm, _P_MASS, j, lanes) * get(prm, _P_G, j, lanes)
+    put(x, 2, j, lanes, 0.0)
+    if up_force > weight and get(x, 5, j, lanes) <= 0.0:
         return False
     for i in (3, 4, 5, 7, 8, 10, 11, 12):
-        _put(x, i, j, lanes, 0.0)
+        put(x, i, j, lanes, 0.0)
     # level the attitude, keep the heading
     yaw = np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-    _put(x, 6, j, lanes, np.cos(yaw / 2))
-    _put(x, 9, j, lanes, np.sin(yaw / 2))
+    put(x, 6, j, lanes, np.cos(yaw / 2))
+    put(x, 9, j, lanes, np.sin(yaw / 2))
     return True
 
 
