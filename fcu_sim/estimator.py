@@ -169,7 +169,7 @@ def complementary_step(q, gyro_bias, gyro, accel, acc_ned, dt, k_tilt, k_bias):
     return qn, bn, rates, acc[:3].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def attitude_predict(q, gyro_bias, rates, acc_ned, acc, gyro, accel, dt, k_tilt, k_bias):
     """:func:`complementary_step` in place on the estimator's arrays (in registers, no
     allocation); accumulates the rotated specific force ``R f_meas`` in ``acc`` (sum,
@@ -215,7 +215,7 @@ def attitude_predict(q, gyro_bias, rates, acc_ned, acc, gyro, accel, dt, k_tilt,
     q[0], q[1], q[2], q[3] = qw / qn, qx / qn, qy / qn, qz / qn
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def yaw_pull(q, yaw_meas, gain):
     """Rotate ``q`` about world down by ``gain`` times the heading error (in place)."""
     err = wrap_pi(yaw_meas - quat_to_euler(q)[2])
@@ -223,7 +223,7 @@ def yaw_pull(q, yaw_meas, gain):
     q[0], q[1], q[2], q[3] = quat_multiply_t(dq, (q[0], q[1], q[2], q[3]))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def position_predict(x, P, F, B, Q, acc, acc_ned):
     """Kalman prediction with the mean rotated specific force ``acc[:3] / acc[3]`` plus
     gravity as input; resets the sum and writes the kinematic acceleration ``acc_ned``."""
@@ -241,7 +241,7 @@ def position_fuse(x, P, z, mask, r):
     return position_fuse_t(x, P, (z[0], z[1], z[2]), (mask[0], mask[1], mask[2]), r)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def position_fuse_t(x, P, z, mask, r):
     """:func:`position_fuse` with ``z`` and ``mask`` as 3-tuples (no allocation)."""
     if not (mask[0] or mask[1] or mask[2]):

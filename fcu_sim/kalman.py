@@ -41,7 +41,7 @@ def predict(x, P, F, B, Q, a):
         predict_axis(x, P, F, B, Q, i, a[i])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def predict_axis(x, P, F, B, Q, i, a):
     """:func:`predict` for axis ``i`` with the input ``a``, in scalars (no allocation); the
     products are summed as the BLAS sums ``F @ x`` and ``F @ P @ F.T``
@@ -66,7 +66,7 @@ def _row_times(F, j, M):
             gemm_dot3(F[j, 0], F[j, 1], F[j, 2], M[0, 2], M[1, 2], M[2, 2]))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def update_position(x, P, axis, z, r):
     """Scalar position fix on one axis: H = [1, 0, 0], Joseph-free standard form; in
     scalars, operation for operation the NumPy form ``K = P Hᵀ / S``, ``x += K (z - H x)``,

@@ -8,6 +8,10 @@ and D-term filters, the attitude P and rate PID, the allocation, the motor curve
 The batch (:mod:`fcu_sim.batch`) runs the same rate-loop tick (:func:`inner_tick`) per
 member and the RK4 of :func:`fcu_sim.physics.quadrotor.rk4_lanes` per block of members
 (:func:`fly_batch`, :func:`fly_block`).
+The rate-loop tick, the position loop, the vision path and the cascade functions they call
+are compiled ``inline="always"``: numba inlines them in its IR into :func:`fly_block` and
+:func:`advance`, the same operations in the same order (bit for bit) without a call per
+function and member (docs/performance.md).
 The state lives in the Python objects' arrays (estimator, rate controller, filters,
 allocator, IMU, body), which the kernels update in place, so the objects stay the readable
 face; the parameters are read from the :class:`~learnfly.px4.ParamStore` before each
@@ -55,7 +59,7 @@ def inner_step(gyro, accel, dt, est, rc, att, alloc, cmd, out):
     inner_step_into(gyro, accel, dt, est, rc, att, alloc, cmd, out, np.empty((2, 4)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def inner_step_into(gyro, accel, dt, est, rc, att, alloc, cmd, out, scratch):
     """:func:`inner_step` with ``scratch`` (2, 4) as work space (no allocation)."""
     q, gyro_bias, rates, acc_ned, acc = est
@@ -85,7 +89,7 @@ def inner_step_into(gyro, accel, dt, est, rc, att, alloc, cmd, out, scratch):
     thrust_curve_inverse_into(motors, cmd[CMD_THR_MDL_FAC], motors)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def inner_tick(x, v_prev, dt_imu, gravity, omega_max, omega_ref, imu, est, rc, att, alloc,
                cmd, out, work):
     """One rate-loop tick on the true state ``x``: an IMU sample (Δv/Δt specific force, bias
@@ -149,7 +153,7 @@ EV_MASK_X, EV_MASK_Y, EV_MASK_Z, EV_YAW_ON, EV_VAR, EV_POS_STD, EV_YAW_STD = ran
 STATUS_DONE, STATUS_VISION_REFILL, STATUS_IMU_REFILL = range(3)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def vision_poll(xb, noise, vidx, pend, npend, ev, q_est, yaw_aligned, x_kf, P):
     """A vision poll at a capture tick (:meth:`PositionSensor.poll` with a latency of
     ``pend.shape[0]`` capture periods) and the fusion of the delivered fix
@@ -171,7 +175,7 @@ def vision_poll(xb, noise, vidx, pend, npend, ev, q_est, yaw_aligned, x_kf, P):
     position_fuse_t(x_kf, P, (s[0], s[1], s[2]), mask, ev[EV_VAR])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _vision_delay(pend, npend, s):
     """Queue the capture ``s`` (x, y, z, yaw) behind ``pend.shape[0]`` capture periods of
     latency: ``(True, the fix delivered now)``, or ``(False, s)`` while the first fixes are
@@ -193,7 +197,7 @@ def _vision_delay(pend, npend, s):
     return True, out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def position_step(sp, outer_dt, est, kf, pc, att, rc, cmd):
     """One position-loop tick of :meth:`Autopilot.outer_update` in OFFBOARD with the
     trajectory set-point row ``sp`` (:data:`SP_COLS`): position prediction, the velocity

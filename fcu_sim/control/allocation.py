@@ -62,7 +62,7 @@ def thrust_curve_inverse(thrusts, f):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def thrust_curve_inverse_into(thrusts, f, out):
     """:func:`thrust_curve_inverse` into ``out`` (may be ``thrusts``)."""
     if f < 1e-6:
@@ -82,7 +82,7 @@ def allocate_with_priorities(mix, torque, thrust, sat_pos, sat_neg):
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def allocate_into(mix, torque, thrust, sat_pos, sat_neg, u):
     """:func:`allocate_with_priorities` into ``u`` (4), element by element (no allocation)."""
     base = (_mix_base(mix, torque, thrust, 0), _mix_base(mix, torque, thrust, 1),

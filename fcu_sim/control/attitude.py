@@ -72,7 +72,7 @@ def thrust_to_attitude(thr_sp: np.ndarray, yaw_sp: float) -> tuple[np.ndarray, f
     return np.array(q_d), norm
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def thrust_to_attitude_t(t0, t1, t2, yaw_sp):
     """:func:`thrust_to_attitude` in scalars: ``((w, x, y, z), thrust)``, no allocation."""
     norm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
@@ -158,7 +158,7 @@ def attitude_rate_setpoint(q, q_d, yawspeed_ff, gain, yaw_w, rate_limit):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def attitude_rate_setpoint_into(q, q_d, yawspeed_ff, gain, yaw_w, rate_limit, out):
     """:func:`attitude_rate_setpoint` into ``out`` (no allocation)."""
     qt = (q[0], q[1], q[2], q[3])

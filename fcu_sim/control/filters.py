@@ -65,7 +65,7 @@ def lp2p_reset(coef, state, value):
     state[2 * n] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lp2p_apply(coef, state, sample, out):
     """One filter step into ``out``: ``d0 = x − a1 d1 − a2 d2``, ``y = b0 d0 + b1 d1 + b2 d2``
     (the first sample starts the filter at steady state and passes through)."""
@@ -131,7 +131,7 @@ def derivative_lp1p(x, prev, alpha, state, dt):
     return state[: x.shape[0]].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivative_lp1p_update(x, prev, alpha, state, dt):
     """:func:`derivative_lp1p` without allocation: the output is ``state[:n]``
     (:func:`lp1p_apply`'s filter, element by element)."""

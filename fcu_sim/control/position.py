@@ -131,7 +131,7 @@ def thrust_finite(thr_sp) -> bool:
     return math.isfinite(thr_sp[0]) and math.isfinite(thr_sp[1]) and math.isfinite(thr_sp[2])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def position_control_step(p_sp, v_sp_ff, a_sp_ff, pos, vel, vel_dot, dt, Kp, Kv, Ki, Kd,
                           limits, vel_int):
     """One PX4 position + velocity control step; updates ``vel_int`` in place.

@@ -73,7 +73,7 @@ class RateControl:
         return torque
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rate_update(rate, rate_sp, dt, landed, df_coef, df_state, prev_rate, gains, integral,
                 sat_pos, sat_neg, torque):
     """D-term input (filtered rate derivative), then :func:`rate_pid` into ``torque`` (which
@@ -89,7 +89,7 @@ def rate_update(rate, rate_sp, dt, landed, df_coef, df_state, prev_rate, gains, 
              gains[4], integral, sat_pos, sat_neg, torque)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rate_pid(rate, rate_sp, angular_accel, dt, landed, gain_p, gain_i, gain_d, gain_ff, int_lim,
              integral, sat_pos, sat_neg, torque):
     """τ = P e + I − D ω̇ + FF ω_sp into ``torque`` (may be ``angular_accel``); updates

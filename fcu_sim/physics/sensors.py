@@ -79,7 +79,7 @@ class Imu:
         return gyro, accel
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def imu_sample(noise, index, gains, gyro_bias, accel_bias, omega, specific_force, gyro, accel):
     """One IMU sample into ``gyro``, ``accel``: bias random walks, then white noise
     (the caller refills ``noise`` when ``index`` reached its end)."""
