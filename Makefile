@@ -18,6 +18,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m ruff check .
 	$(PY) -c "from fcu_sim.harness import compile_kernels; compile_kernels()"  # fill numba's cache once
+	$(PY) -c "from fcu_sim.batch import compile_batch_kernel; compile_batch_kernel()"  # the batch kernel too (~100 s the first time)
 	$(PY) -m pytest -q -n 2
 
 bench: $(STAMP)

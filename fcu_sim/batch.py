@@ -333,3 +333,16 @@ def fly_chunk(spec: ChunkSpec) -> dict:
     return {"seeds": list(spec.seeds), "x": batch.x.copy(), "states": states,
             "vehicle_seconds": batch.n * spec.seconds,
             "wall_s": time.perf_counter() - w0, "cpu_s": time.process_time() - c0}
+
+
+def compile_batch_kernel(vehicle: str = "antx") -> float:
+    """Fly a throw-away batch of two members for 0.1 s, so that numba compiles (and caches)
+    the batch kernel before a parallel run: its first compilation takes ~100 s on a 2-core
+    machine, and processes started while it is not cached would each compile it again.
+    Returns the wall seconds it took (a few when cached)."""
+    import time
+
+    w0 = time.perf_counter()
+    Batch.hover(vehicle, seeds=range(2)).run(0.1)
+    return time.perf_counter() - w0
+
