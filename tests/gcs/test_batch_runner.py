@@ -20,18 +20,12 @@ from gcs.mission import load_mission
 from gcs.runner import MissionAbortedError, MissionRunner
 from gcs.sweep import run_sweep
 from tests.dask_kit import local_cluster
+from tests.gcs.sweep_kit import sweep_mission
 
 ROOT = Path(__file__).resolve().parents[2]
 SILC = ROOT / "missions" / "eight_antx_silc.yaml"
 SWEEP = ROOT / "missions" / "sweep_antx.yaml"
 
-
-def _sweep_mission(tmp_path: Path, **sweep) -> Path:
-    data = yaml.safe_load(SWEEP.read_text())
-    data["sweep"] |= sweep
-    p = tmp_path / "sweep.yaml"
-    p.write_text(yaml.safe_dump(data))
-    return p
 
 
 @pytest.mark.timeout(120)
@@ -89,7 +83,7 @@ def test_refusals():
 
 
 def test_cli_refusals(tmp_path, capsys):
-    path = str(_sweep_mission(tmp_path, runs=1))
+    path = str(sweep_mission(tmp_path, runs=1))
     assert gcs_main(["sweep", path, "--batch-size", "2"]) == 2
     assert "--batch-size needs --batch" in capsys.readouterr().err
     assert gcs_main(["sweep", path, "--batch", "--batch-size", "0"]) == 2
@@ -105,7 +99,7 @@ def test_cli_refusals(tmp_path, capsys):
 def test_a_tiny_batched_sweep_end_to_end(tmp_path, capsys):
     """``gcs sweep --batch``: result.json and run.mcap per run, the summary and report say
     which runner flew; batches of 2 give the numbers of one batch of 3."""
-    path = _sweep_mission(tmp_path, runs=3, trials=2, truth_hz=20.0)
+    path = sweep_mission(tmp_path, runs=3, trials=2, truth_hz=20.0)
     out = tmp_path / "one"
     assert gcs_main(["sweep", str(path), "--batch", "--out", str(out), "--no-progress"]) == 0
     printed = capsys.readouterr().out
@@ -133,7 +127,7 @@ def test_batches_on_a_dask_cluster_fly_the_local_numbers(tmp_path):
     """``--batch --batch-size 1 --scheduler``: each batch is a task on a LocalCluster's
     worker and the summary is the local one."""
     pytest.importorskip("distributed")
-    path = _sweep_mission(tmp_path, runs=2, trials=2, truth_hz=10.0)
+    path = sweep_mission(tmp_path, runs=2, trials=2, truth_hz=10.0)
     _, local = run_sweep(path, tmp_path / "local", progress=False, batch=True)
     with local_cluster(1) as cluster:
         rc = gcs_main(["sweep", str(path), "--batch", "--batch-size", "1", "--no-progress",

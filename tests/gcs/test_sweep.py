@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from mcap.reader import make_reader
 
 from fcu_sim.harness import Simulation
@@ -18,17 +17,11 @@ from gcs.flightlog.schemas import truth_topic
 from gcs.sweep import draw, load_sweep, run_sweep
 from learnfly.config import ConfigError
 from tests.dask_kit import local_cluster
+from tests.gcs.sweep_kit import sweep_mission
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = ROOT / "missions" / "sweep_antx.yaml"
 
-
-def _mission(tmp_path: Path, **sweep) -> Path:
-    data = yaml.safe_load(MISSION.read_text())
-    data["sweep"] |= sweep
-    p = tmp_path / "sweep.yaml"
-    p.write_text(yaml.safe_dump(data))
-    return p
 
 
 def test_perturbed_vehicle_scales_the_body_only():
@@ -56,13 +49,13 @@ def test_sweep_section_is_validated_with_one_line_errors(tmp_path):
         "mass", "inertia", "k_f", "c_drag", "wind", "mocap_noise"}
     bad = {"perturb": {"mass": [1.2, 0.9]}}
     with pytest.raises(ConfigError, match=r"sweep\.perturb\.mass = \[1\.2, 0\.9\], must be"):
-        load_sweep(_mission(tmp_path, **bad))
+        load_sweep(sweep_mission(tmp_path, **bad))
     with pytest.raises(ConfigError, match=r"sweep\.perturb\.payload is not a perturbation"):
-        load_sweep(_mission(tmp_path, perturb={"payload": [0, 1]}))
+        load_sweep(sweep_mission(tmp_path, perturb={"payload": [0, 1]}))
     with pytest.raises(ConfigError, match=r"sweep\.run is not a known field"):
-        load_sweep(_mission(tmp_path, run=3))
+        load_sweep(sweep_mission(tmp_path, run=3))
     # the CLI refuses with exit code 2 and no traceback
-    assert gcs_main(["sweep", str(_mission(tmp_path, runs=0))]) == 2
+    assert gcs_main(["sweep", str(sweep_mission(tmp_path, runs=0))]) == 2
     # draws depend on (seed, i) only, and stay in their ranges
     d = [draw(cfg, i) for i in range(50)]
     assert d[3] == draw(cfg, 3)
@@ -72,7 +65,7 @@ def test_sweep_section_is_validated_with_one_line_errors(tmp_path):
 
 
 def test_small_sweep_summary_matches_the_mcaps(tmp_path):
-    path = _mission(tmp_path, runs=2, trials=1, truth_hz=20.0)
+    path = sweep_mission(tmp_path, runs=2, trials=1, truth_hz=20.0)
     out = tmp_path / "sw"
     d, s = run_sweep(path, out, workers=1, progress=False)
     assert d == out and s["runs"] == 2 and s["trials"] == 1 and s["stopped_early"] == 0
@@ -106,7 +99,7 @@ def test_sweep_on_a_dask_cluster_flies_the_same_runs(tmp_path):
     """``--scheduler``: the runs go to a LocalCluster's worker process over TCP loopback and
     give the numbers of the local run (each run depends on its own seeds only)."""
     pytest.importorskip("distributed")
-    path = _mission(tmp_path, runs=1, trials=1, truth_hz=10.0)
+    path = sweep_mission(tmp_path, runs=1, trials=1, truth_hz=10.0)
     _, local = run_sweep(path, tmp_path / "local", workers=1, progress=False)
     with local_cluster(1) as cluster:
         rc = gcs_main(["sweep", str(path), "--out", str(tmp_path / "dask"), "--no-progress",
